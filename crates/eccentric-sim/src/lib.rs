@@ -29,4 +29,5 @@ pub mod scenario;
 pub mod sensor;
 pub mod simulate;
 pub mod spectrum;
+pub mod sweep;
 pub mod trace;
