@@ -4,6 +4,8 @@
 //! eccentric run FILE --out DIR        traces, metrics.json and plots of one scenario
 //! eccentric reproduce [--out DIR]     every paper scenario, and report.md with the claims
 //! eccentric check FILE...             validate scenario files without running them
+//! eccentric sweep FILE --set P=V… --out DIR   a parameter grid, one row of metrics per run
+//! eccentric sweep-merge DIR… --out DIR   join the shards of a sweep
 //! ```
 //!
 //! Exit codes: 0 success, 2 invalid input (a scenario file or the command line), 1 any
@@ -19,6 +21,8 @@ use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
+
+mod sweep;
 
 #[derive(Parser)]
 #[command(
@@ -60,6 +64,11 @@ enum Command {
         #[arg(required = true)]
         files: Vec<PathBuf>,
     },
+    /// Run a scenario over a grid of field values (and noise seeds), in parallel:
+    /// DIR/sweep.csv, one row of metrics per run (docs/sweep.md).
+    Sweep(sweep::SweepArgs),
+    /// Join the output folders of a sweep's shards into one.
+    SweepMerge(sweep::MergeArgs),
 }
 
 /// A failure and its exit code.
@@ -88,6 +97,8 @@ fn main() -> ExitCode {
         Command::Run { file, out, quiet } => run(&file, &out, quiet),
         Command::Reproduce { out, scenarios } => reproduce(&out, scenarios),
         Command::Check { files } => check(&files),
+        Command::Sweep(args) => sweep::sweep(args),
+        Command::SweepMerge(args) => sweep::sweep_merge(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
