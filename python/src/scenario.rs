@@ -1,0 +1,88 @@
+//! `run` and `check`: a scenario from a file or TOML text, validated as the CLI does,
+//! run with the GIL released, its traces returned as numpy arrays.
+
+use crate::convert::to_toml;
+use crate::errors::scenario_error;
+use eccentric_sim::output::{metrics_json, write_outputs};
+use eccentric_sim::scenario::Scenario;
+use numpy::PyArray1;
+use pyo3::exceptions::{PyOSError, PyTypeError};
+use pyo3::prelude::*;
+use std::path::{Path, PathBuf};
+
+/// Reads `source`: a file if `is_path`, else TOML text named `origin` in errors.
+fn load(py: Python<'_>, source: &str, is_path: bool, origin: &str) -> PyResult<Scenario> {
+    let parsed = if is_path {
+        Scenario::from_file(Path::new(source))
+    } else {
+        Scenario::from_toml(source, Path::new(origin))
+    };
+    parsed.map_err(|e| scenario_error(py, &e))
+}
+
+/// One compensator's trace: its name, its column names and one array per column.
+type Trace<'py> = (String, Vec<String>, Vec<Bound<'py, PyArray1<f64>>>);
+/// One compensator's stop: its name, and the time and reason if it stopped early.
+type StopInfo = (String, Option<(f64, String)>);
+
+/// Runs a scenario (every compensator, in parallel, the GIL released) and returns
+/// `(traces, metrics_json, stops)`; with `out`, also writes the files `eccentric run
+/// --out` writes. Wrapped by `eccentric.run`.
+#[pyfunction]
+#[pyo3(signature = (source, is_path, origin, out=None))]
+pub fn run<'py>(
+    py: Python<'py>,
+    source: &str,
+    is_path: bool,
+    origin: &str,
+    out: Option<PathBuf>,
+) -> PyResult<(Vec<Trace<'py>>, String, Vec<StopInfo>)> {
+    let scenario = load(py, source, is_path, origin)?;
+    let (runs, written) = py.detach(|| {
+        let runs = scenario.run();
+        let written = out
+            .as_deref()
+            .map(|dir| write_outputs(&scenario, &runs, dir).map_err(|e| e.to_string()));
+        (runs, written)
+    });
+    if let Some(Err(e)) = written {
+        return Err(PyOSError::new_err(format!("writing the outputs: {e}")));
+    }
+    let metrics = serde_json::to_string(&metrics_json(&scenario, &runs))
+        .map_err(|e| PyOSError::new_err(e.to_string()))?;
+    let mut traces = Vec::with_capacity(runs.len());
+    let mut stops = Vec::with_capacity(runs.len());
+    for r in runs {
+        let trace = &r.result.trace;
+        let names = trace.specs().iter().map(|s| s.name.to_string()).collect();
+        let columns = trace
+            .specs()
+            .iter()
+            .map(|s| PyArray1::from_slice(py, trace.column(&s.name).unwrap_or(&[])))
+            .collect();
+        stops.push((
+            r.controller.clone(),
+            r.result.stop.as_ref().map(|s| (s.t, s.reason.to_string())),
+        ));
+        traces.push((r.controller, names, columns));
+    }
+    Ok((traces, metrics, stops))
+}
+
+/// Validates a scenario without running it; raises `eccentric.ScenarioError`.
+#[pyfunction]
+pub fn check(py: Python<'_>, source: &str, is_path: bool, origin: &str) -> PyResult<()> {
+    load(py, source, is_path, origin).map(|_| ())
+}
+
+/// A scenario given as a dict, written as TOML text (the scenario format is TOML; a dict
+/// is its tables).
+#[pyfunction]
+pub fn toml_from_dict(scenario: &Bound<'_, PyAny>) -> PyResult<String> {
+    match to_toml(scenario, "")? {
+        toml::Value::Table(t) => {
+            toml::to_string(&t).map_err(|e| PyTypeError::new_err(e.to_string()))
+        }
+        _ => Err(PyTypeError::new_err("a scenario dict must be a dict")),
+    }
+}
