@@ -723,13 +723,17 @@ impl Repetitive {
         })
         .map_err(|e| {
             // The core names the model's coefficients; name the arguments given.
-            let field = match e.field() {
-                "a" => "damping",
-                "b" | "psi" => "input_gain",
-                "sample_angle" => "period",
-                f => f,
-            };
-            config_error_at(py, field, &e.to_string())
+            match e.field() {
+                core @ ("a" | "b" | "psi" | "sample_angle") => {
+                    let field = match core {
+                        "a" => "damping",
+                        "sample_angle" => "period",
+                        _ => "input_gain",
+                    };
+                    config_error_at(py, field, &format!("`{field}`: the model's {e}"))
+                }
+                _ => config_error(py, &e),
+            }
         })?;
         let state = RepetitiveState::new(&config, vec![0.0; config.state_len()])
             .map_err(|e| config_error(py, &e))?;
@@ -807,6 +811,15 @@ impl Afc {
                 ));
             }
         };
+        if !(sample_time.is_finite() && sample_time > 0.0) {
+            // Checked before the plant estimate is sampled with it.
+            return Err(config_error(
+                py,
+                &eccentric::ConfigError::NotPositive {
+                    field: "sample_time",
+                },
+            ));
+        }
         let form = match form {
             "adaptive" => AfcForm::Adaptive,
             "ltv" => AfcForm::Ltv,
