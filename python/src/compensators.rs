@@ -413,7 +413,7 @@ impl VelocityCompensator {
             },
             Measurement { position, velocity },
         );
-        let base: &mut PyCompensator = &mut slf.as_super();
+        let base: &mut PyCompensator = slf.as_super();
         base.inner
             .update(Input::Velocity(input))
             .ok_or_else(family_error)
@@ -436,7 +436,7 @@ impl OutputCompensator {
         phase: f64,
         frequency: f64,
     ) -> PyResult<f64> {
-        let base: &mut PyCompensator = &mut slf.as_super();
+        let base: &mut PyCompensator = slf.as_super();
         base.inner
             .update(Input::Output(AfcInput::new(output, phase, frequency)))
             .ok_or_else(family_error)

@@ -108,7 +108,7 @@ pub enum SweepError {
         /// `--seeds (seed=3)`), when the error is at an axis's field.
         axis: Option<String>,
         /// The scenario's error for the point.
-        error: ScenarioError,
+        error: Box<ScenarioError>,
     },
     /// A point whose rows would have other columns than the grid's first point.
     #[error("point {index} ({parameters}): {message}")]
@@ -689,7 +689,7 @@ impl Grid {
                 index: point.index,
                 parameters: self.describe(point),
                 axis,
-                error,
+                error: Box::new(error),
             }
         })
     }
