@@ -2,52 +2,25 @@
 //! for each inner loop.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use eccentric::repetitive::{
-    FirstOrderModel, InnerLoop, IntervalModel, RepetitiveConfig, RepetitiveParams, RepetitiveState,
-};
-use eccentric::{Compensator, Float, Measurement, Setpoint, VelocityInput};
+use eccentric::repetitive::{InnerLoop, IntervalModel, RepetitiveState};
+use eccentric::{Compensator, Float};
 use std::hint::black_box;
 
+#[path = "common/mod.rs"]
+#[allow(dead_code)]
+mod common;
+use common::{repetitive_config, repetitive_inputs};
+
 fn bench<T: Float>(c: &mut Criterion, name: &str, inner_loop: InnerLoop<T>, k2: &[f64]) {
-    let k1_bar: Vec<T> = [
-        -0.3820, -0.1459, -0.0557, -0.0213, -0.0081, -0.0031, -0.0012, -0.0005, -0.0002, -0.0001,
-        -0.00003, -0.00001,
-    ]
-    .iter()
-    .map(|&x| T::of(x))
-    .collect();
-    let k2: Vec<T> = k2.iter().map(|&x| T::of(x)).collect();
-    let dtheta = core::f64::consts::TAU / 36.0;
-    let config = RepetitiveConfig::new(RepetitiveParams {
-        model: FirstOrderModel::from_physical(T::of(0.1), T::one(), T::one()),
-        sample_angle: T::of(dtheta),
-        period_samples: 36,
-        k1_bar,
-        k2,
-        inner_loop,
-        output_limit: T::infinity(),
-    })
-    .unwrap();
+    let config = repetitive_config(inner_loop, k2);
     let mut state = RepetitiveState::new(&config, vec![T::zero(); config.state_len()]).unwrap();
-    // A periodic speed ripple, precomputed so that the benchmark measures `update` alone.
-    let inputs: Vec<Measurement<T>> = (0..360)
-        .map(|i| {
-            let theta = f64::from(i) * dtheta;
-            Measurement {
-                position: T::of(theta),
-                velocity: T::of(20.0 + 0.2 * theta.sin() + 0.05 * (3.0 * theta).cos()),
-            }
-        })
-        .collect();
-    let sp = Setpoint {
-        velocity: T::of(20.0),
-        acceleration: T::zero(),
-    };
+    // Precomputed so that the benchmark measures `update` alone.
+    let inputs = repetitive_inputs::<T>();
     let mut k = 0usize;
     c.bench_function(name, |b| {
         b.iter(|| {
             k = (k + 1) % inputs.len();
-            black_box(config.update(&mut state, black_box(VelocityInput::new(sp, inputs[k]))))
+            black_box(config.update(&mut state, black_box(inputs[k])))
         })
     });
 }

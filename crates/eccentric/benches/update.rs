@@ -1,7 +1,7 @@
 //! Cost of one `update` of each compensator, in f32 and f64.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use eccentric::aec::{AecConfig, AecParams, AecState};
+use eccentric::aec::{AecConfig, AecParams, AecState, Integrator};
 use eccentric::friction::{
     FrictionFeedforwardConfig, FrictionFeedforwardParams, FrictionFeedforwardState, LuGreParams,
 };
@@ -9,32 +9,33 @@ use eccentric::pi::{PiConfig, PiParams, PiState};
 use eccentric::{Compensator, Float, Measurement, Mode, Setpoint, VelocityInput};
 use std::hint::black_box;
 
-fn aec<T: Float>(c: &mut Criterion, name: &str) {
-    let config = AecConfig::new(AecParams::<T>::paper_simulation()).unwrap();
-    let mut state = AecState::new(T::zero());
-    config.set_mode(&mut state, Mode::Compensator);
-    // Inputs are precomputed so that the benchmark measures `update` alone.
-    let inputs: Vec<VelocityInput<T>> = (0..1000)
-        .map(|k| {
-            let t = f64::from(k) * 1e-3;
-            let sp = Setpoint {
-                velocity: T::of(20.0 * (1.5 * t).cos()),
-                acceleration: T::of(-30.0 * (1.5 * t).sin()),
-            };
-            let m = Measurement {
-                position: T::of(20.0 / 1.5 * (1.5 * t).sin()),
-                velocity: T::of(20.0 * (1.5 * t).cos() + 0.01 * (40.0 * t).sin()),
-            };
-            VelocityInput::new(sp, m)
-        })
-        .collect();
+#[path = "common/mod.rs"]
+#[allow(dead_code)]
+mod common;
+use common::aec_closed_loop;
+
+fn aec<T: Float>(c: &mut Criterion, name: &str, integrator: Integrator) {
+    let config = AecConfig::new(AecParams::<T>::paper_simulation())
+        .unwrap()
+        .with_integrator(integrator);
+    let (start, inputs) = aec_closed_loop(&config, 2000, 1000);
+    let mut state = start;
     let mut k = 0usize;
     c.bench_function(name, |b| {
         b.iter(|| {
-            k = (k + 1) % inputs.len();
+            k += 1;
+            if k == inputs.len() {
+                // Back to the start of the record (once every 1000 updates).
+                k = 0;
+                state = start;
+            }
             black_box(config.update(&mut state, black_box(inputs[k])))
         })
     });
+    assert_eq!(
+        state.fault.count, 0,
+        "{name}: the replayed loop must stay healthy"
+    );
 }
 
 fn pi<T: Float>(c: &mut Criterion, name: &str) {
@@ -93,8 +94,10 @@ fn friction_feedforward<T: Float>(c: &mut Criterion, name: &str) {
 }
 
 fn benches(c: &mut Criterion) {
-    aec::<f32>(c, "aec_update_f32");
-    aec::<f64>(c, "aec_update_f64");
+    aec::<f32>(c, "aec_update_f32", Integrator::ExponentialTrapezoid);
+    aec::<f64>(c, "aec_update_f64", Integrator::ExponentialTrapezoid);
+    aec::<f32>(c, "aec_update_rk4_f32", Integrator::Rk4);
+    aec::<f64>(c, "aec_update_rk4_f64", Integrator::Rk4);
     pi::<f32>(c, "pi_update_f32");
     pi::<f64>(c, "pi_update_f64");
     friction_feedforward::<f32>(c, "friction_feedforward_update_f32");

@@ -129,7 +129,8 @@
 //! [`crate::friction::FrictionCompensated`] composes the two that way.
 
 use crate::compensator::{Compensator, Signal, Split, Trigger, VelocityInput};
-use crate::validate::positive;
+use crate::fault::{FAULT_SIGNALS, FaultKind, FaultState, Plausibility, all_finite};
+use crate::validate::{non_negative, positive};
 use crate::{ConfigError, Float, Measurement, Mode, Setpoint};
 
 /// Physical parameters of an [`AecConfig`], in SI units.
@@ -190,7 +191,44 @@ pub struct AecConfig<T> {
     dt: T,
     /// Optional handling of velocity reversals.
     reversal: Option<ReversalHandling<T>>,
+    /// The discretisation of the observer.
+    integrator: Integrator,
+    /// The exact flow of the linear `(v̂, ẑ1)` pair over one substep.
+    linear: LinearFlow<T>,
+    /// The check of the measured velocity.
+    plausibility: Plausibility<T>,
+    /// The projection interval of `θ̂`, `[θ_min, θ_max]`.
+    theta_range: (T, T),
+    /// Lead `ℓ` (s) of the disturbance estimate in the command (item A3).
+    command_lead: T,
 }
+
+/// How the observer (27)–(30) is integrated over a sample interval (see the module docs).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Integrator {
+    /// The linear `(v̂, ẑ1)` pair by its exact flow, the coupling through `ẑ2` and `φ̂`
+    /// by the trapezoidal rule with an Euler predictor: second order, one evaluation of
+    /// the nonlinear terms per end of the substep. The default.
+    #[default]
+    ExponentialTrapezoid,
+    /// The classical fourth-order Runge–Kutta method on the whole field (4 evaluations
+    /// per substep): the reference the default is checked against.
+    Rk4,
+}
+
+/// `x(t + dt) = Φ x(t) + G0 f(t) + G1 f(t + dt)`: the exact solution over one substep of
+/// `dx/dt = A x + f` for `x = (v̂, ẑ1)`, `A = [[−k0/J, 1/J], [−k1, 0]]` and a forcing `f`
+/// linear in time.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct LinearFlow<T> {
+    phi: [[T; 2]; 2],
+    g0: [[T; 2]; 2],
+    g1: [[T; 2]; 2],
+}
+
+/// At most this many sample intervals are integrated at once after refused samples; the
+/// time of a longer fault beyond them is skipped (see the module docs).
+pub const MAX_CATCH_UP: u32 = 8;
 
 /// The estimates of the observer and the sample it last saw.
 ///
@@ -227,6 +265,10 @@ pub struct AecState<T> {
     pub direction: T,
     /// Whether `θ̂` was held over the last interval ([`ReversalHandling::freeze`]).
     pub adaptation_frozen: bool,
+    /// Whether `θ̂` was projected onto [`AecConfig::theta_range`] at the last sample.
+    pub theta_projected: bool,
+    /// Refused samples (see [`crate::fault`]).
+    pub fault: FaultState<T>,
 }
 
 impl<T: Float> AecState<T> {
@@ -252,6 +294,8 @@ impl<T: Float> AecState<T> {
             last_mode: Mode::Predictor,
             direction: T::zero(),
             adaptation_frozen: false,
+            theta_projected: false,
+            fault: FaultState::new(),
         }
     }
 
@@ -262,12 +306,14 @@ impl<T: Float> AecState<T> {
 }
 
 /// The AEC's telemetry, in the order [`Compensator::telemetry`] reports it.
-pub const AEC_SIGNALS: [Signal; 5] = [
+pub const AEC_SIGNALS: [Signal; 7] = [
     Signal::new("disturbance_estimate", "N m", "estimate ẑ1"),
     Signal::new("theta_hat", "-", "estimate θ̂ of ω²"),
     Signal::new("z2_hat", "N m", "estimate ẑ2"),
     Signal::new("v_hat", "rad/s", "estimate v̂"),
     Signal::new("s", "-", "mode s"),
+    FAULT_SIGNALS[0],
+    FAULT_SIGNALS[1],
 ];
 
 impl<T: Float> Default for AecState<T> {
@@ -347,7 +393,78 @@ impl<T: Float> AecConfig<T> {
             c: inertia * gamma / T::of(2.0),
             dt,
             reversal: None,
+            integrator: Integrator::default(),
+            linear: LinearFlow::new(inertia.as_f64(), k0.as_f64(), k1.as_f64(), dt.as_f64()),
+            plausibility: Plausibility::finite_only(),
+            theta_range: (T::neg_infinity(), T::infinity()),
+            command_lead: T::zero(),
         })
+    }
+
+    /// This configuration with the observer integrated by `integrator`.
+    pub fn with_integrator(self, integrator: Integrator) -> Self {
+        Self { integrator, ..self }
+    }
+
+    /// The observer's discretisation.
+    pub fn integrator(&self) -> Integrator {
+        self.integrator
+    }
+
+    /// This configuration with the measured velocity checked by `plausibility` (range in
+    /// rad/s, rate in rad/s²; see [`crate::fault`] and the module docs).
+    pub fn with_plausibility(self, plausibility: Plausibility<T>) -> Self {
+        Self {
+            plausibility,
+            ..self
+        }
+    }
+
+    /// The plausibility check of the measured velocity.
+    pub fn plausibility(&self) -> &Plausibility<T> {
+        &self.plausibility
+    }
+
+    /// This configuration with `θ̂` projected onto `[min, max]` at every sample (see the
+    /// module docs). `min < max`, neither NaN (infinite bounds allowed); else a
+    /// [`ConfigError`] on `theta_range`.
+    pub fn with_theta_range(self, min: T, max: T) -> Result<Self, ConfigError> {
+        if min.is_nan() || max.is_nan() {
+            return Err(ConfigError::NotFinite {
+                field: "theta_range",
+            });
+        }
+        if min >= max {
+            return Err(ConfigError::OutOfRange {
+                field: "theta_range",
+                reason: "the lower bound must be below the upper bound",
+            });
+        }
+        Ok(Self {
+            theta_range: (min, max),
+            ..self
+        })
+    }
+
+    /// The projection interval of `θ̂` (`(−∞, ∞)` unless set).
+    pub fn theta_range(&self) -> (T, T) {
+        self.theta_range
+    }
+
+    /// This configuration with the disturbance estimate in the command led by `lead`
+    /// seconds (`h/2` centres the held command on its interval; see the module docs).
+    /// At least 0 and finite, else a [`ConfigError`] on `command_lead`.
+    pub fn with_command_lead(self, lead: T) -> Result<Self, ConfigError> {
+        let command_lead = non_negative("command_lead", lead)?;
+        Ok(Self {
+            command_lead,
+            ..self
+        })
+    }
+
+    /// The lead of the disturbance estimate in the command (s); 0 unless set.
+    pub fn command_lead(&self) -> T {
+        self.command_lead
     }
 
     /// This configuration with the reversal handling `reversal` (see the module docs).
@@ -423,34 +540,59 @@ impl<T: Float> AecConfig<T> {
         }
     }
 
-    /// One sample (see [`Compensator::update`]): integrates the observer over the last
-    /// interval, then returns the command (26) for the next one.
+    /// One sample (see [`Compensator::update`]): checks the sample, integrates the
+    /// observer over the interval since the last accepted sample, then returns the
+    /// command (26) for the next one; a refused sample holds the last command.
     fn sample(
         &self,
         state: &mut AecState<T>,
         setpoint: &Setpoint<T>,
         measurement: &Measurement<T>,
     ) -> T {
+        let h = self.params.sample_time;
         let v = measurement.velocity;
         let vd = setpoint.velocity;
+        let refused = if !all_finite([vd, setpoint.acceleration]) {
+            Some(FaultKind::NotFinite)
+        } else {
+            self.plausibility.check(&state.fault, v, h)
+        };
+        if let Some(kind) = refused {
+            state.fault.reject(kind, h);
+            return state.last_command;
+        }
+        let c = self.c;
         let band = self.reversal.map_or(T::zero(), |r| r.speed);
         let mut held = None;
-        if state.primed {
+        let mut frozen = state.adaptation_frozen;
+        let mut q = if state.primed {
             let freeze = self.reversal.is_some_and(|r| r.freeze)
                 && (v.abs() < band || state.last_velocity.abs() < band);
             held = freeze.then_some(state.theta_hat);
-            self.integrate(state, v, vd, held);
+            frozen = freeze;
+            let intervals = state.fault.consecutive.saturating_add(1).min(MAX_CATCH_UP);
+            let mut q = self.integrate(state, v, vd, held, intervals);
             if let Some(theta) = held {
-                state.phi_hat = theta - self.c * v * v * state.z2_hat;
+                q.phi_hat = theta - c * v * v * q.z2_hat;
             }
-            state.adaptation_frozen = freeze;
+            q
         } else {
-            state.v_hat = v;
-            state.phi_hat = state.theta_hat - self.c * v * v * state.z2_hat;
-            state.primed = true;
-        }
+            ObserverStates {
+                v_hat: v,
+                z1_hat: state.z1_hat,
+                z2_hat: state.z2_hat,
+                phi_hat: state.theta_hat - c * v * v * state.z2_hat,
+            }
+        };
         // (25); a held θ̂ is kept exactly, not recomputed through φ̂.
-        state.theta_hat = held.unwrap_or_else(|| self.theta_hat(state.phi_hat, state.z2_hat, v));
+        let mut theta = held.unwrap_or_else(|| self.theta_hat(q.phi_hat, q.z2_hat, v));
+        // Projection onto [θ_min, θ_max] (see the module docs).
+        let (lo, hi) = self.theta_range;
+        let projected = theta < lo || theta > hi;
+        if projected {
+            theta = theta.max(lo).min(hi);
+            q.phi_hat = theta - c * v * v * q.z2_hat;
+        }
         let direction = if v > band {
             T::one()
         } else if v < -band {
@@ -460,39 +602,181 @@ impl<T: Float> AecConfig<T> {
         };
         let reversed = state.direction != T::zero() && direction != state.direction;
         if reversed && self.reversal.is_some_and(|r| r.flip) {
-            state.z1_hat = -state.z1_hat;
-            state.z2_hat = -state.z2_hat;
-            state.phi_hat = state.theta_hat - self.c * v * v * state.z2_hat;
+            q.z1_hat = -q.z1_hat;
+            q.z2_hat = -q.z2_hat;
+            q.phi_hat = theta - c * v * v * q.z2_hat;
         }
-        state.direction = direction;
         let s: T = state.mode.s();
         let p = &self.params;
-        let u = p.inertia * setpoint.acceleration - p.kv * (v - vd) - s * state.z1_hat;
+        // The estimate a lead ℓ ahead by the internal model (6): dẑ1/dt ≈ v θ̂ ẑ2.
+        let lead = self.command_lead;
+        let estimate = if lead > T::zero() {
+            q.z1_hat + lead * v * theta * q.z2_hat
+        } else {
+            q.z1_hat
+        };
+        let u = p.inertia * setpoint.acceleration - p.kv * (v - vd) - s * estimate;
+        if !all_finite([q.v_hat, q.z1_hat, q.z2_hat, q.phi_hat, theta, u]) {
+            state.fault.reject(FaultKind::Result, h);
+            return state.last_command;
+        }
+        state.v_hat = q.v_hat;
+        state.z1_hat = q.z1_hat;
+        state.z2_hat = q.z2_hat;
+        state.phi_hat = q.phi_hat;
+        state.theta_hat = theta;
+        state.primed = true;
+        state.adaptation_frozen = frozen;
+        state.theta_projected = projected;
+        state.direction = direction;
         state.last_velocity = v;
         state.last_reference = vd;
         state.last_command = u;
         state.last_mode = state.mode;
+        state.fault.accept(v);
         u
     }
 
-    /// RK4 over `[t_{k−1}, t_k]` with the held command and linearly interpolated signals.
-    fn integrate(&self, state: &mut AecState<T>, v1: T, vd1: T, held: Option<T>) {
-        let v0 = state.last_velocity;
-        let vd0 = state.last_reference;
-        let m = self.params.substeps;
-        let inv_m = T::one() / T::of(f64::from(m));
-        let half = T::of(0.5);
-        let input_at = |fraction: T| ObserverInput {
-            velocity: v0 + (v1 - v0) * fraction,
-            command: state.last_command,
-            reference: vd0 + (vd1 - vd0) * fraction,
-            s: state.last_mode.s(),
-        };
-        let mut q = ObserverStates {
+    /// The observer integrated from the last accepted sample to this one, `intervals`
+    /// sample periods, with the held command and linearly interpolated signals.
+    fn integrate(
+        &self,
+        state: &AecState<T>,
+        v1: T,
+        vd1: T,
+        held: Option<T>,
+        intervals: u32,
+    ) -> ObserverStates<T> {
+        let q = ObserverStates {
             v_hat: state.v_hat,
             z1_hat: state.z1_hat,
             z2_hat: state.z2_hat,
             phi_hat: state.phi_hat,
+        };
+        let (v0, vd0) = (state.last_velocity, state.last_reference);
+        let u = state.last_command;
+        let s: T = state.last_mode.s();
+        match self.integrator {
+            Integrator::ExponentialTrapezoid if intervals == 1 && self.params.substeps == 1 => {
+                self.exponential_trapezoid(q, [v0, v1], [vd0, vd1], u, s, held)
+            }
+            Integrator::ExponentialTrapezoid => {
+                let m = self.params.substeps * intervals;
+                let inv_m = T::one() / T::of(f64::from(m));
+                let (dv, dvd) = ((v1 - v0) * inv_m, (vd1 - vd0) * inv_m);
+                let mut q = q;
+                let (mut w, mut r) = (v0, vd0);
+                for j in 1..=m {
+                    let (w1, r1) = if j == m {
+                        (v1, vd1)
+                    } else {
+                        let f = T::of(f64::from(j));
+                        (v0 + dv * f, vd0 + dvd * f)
+                    };
+                    q = self.exponential_trapezoid(q, [w, w1], [r, r1], u, s, held);
+                    (w, r) = (w1, r1);
+                }
+                q
+            }
+            Integrator::Rk4 => self.rk4(q, [v0, v1], [vd0, vd1], u, s, held, intervals),
+        }
+    }
+
+    /// One substep of the default discretisation (see the module docs) from `q` at the
+    /// velocities `w = [w0, w1]` and references `r` at its two ends.
+    #[inline]
+    fn exponential_trapezoid(
+        &self,
+        q: ObserverStates<T>,
+        w: [T; 2],
+        r: [T; 2],
+        u: T,
+        s: T,
+        held: Option<T>,
+    ) -> ObserverStates<T> {
+        let AecParams {
+            inertia,
+            k0,
+            k1,
+            gamma,
+            ..
+        } = self.params;
+        let dt = self.dt;
+        let half = T::of(0.5);
+        let c = self.c;
+        let [w0, w1] = w;
+        let ObserverStates {
+            v_hat,
+            z1_hat: z1,
+            z2_hat: z2,
+            phi_hat: phi,
+        } = q;
+        // θ̂ = φ̂ + c v² ẑ2 moves slowly: along the interpolated velocity (slope
+        // w' = (w1 − w0)/dt) and with dẑ2/dt = −v ẑ1, (25) and (30) give
+        // dθ̂/dt = −γ v ẑ2 (ẑ1 + u) + 2 c v w' ẑ2, free of the v³ terms that make φ̂ fast.
+        let slope2 = (c + c) * (w1 - w0) / dt;
+        let theta_rate = |w: T, z1: T, z2: T| w * z2 * (slope2 - gamma * (z1 + u));
+        let th0 = held.unwrap_or_else(|| phi + c * w0 * w0 * z2);
+        let dth0 = match held {
+            Some(_) => T::zero(),
+            None => theta_rate(w0, z1, z2),
+        };
+        // Euler predictor of ẑ2 and θ̂ at the end, for the coupling term v θ̂ ẑ2 of (28).
+        let z2p = z2 - dt * w0 * z1;
+        let th1 = th0 + dt * dth0;
+        // The forcing of the linear pair at both ends: f = ((u + k0 v)/J, k1 v − s k1 (v_d − v) + v θ̂ ẑ2).
+        let fv0 = (u + k0 * w0) / inertia;
+        let fv1 = (u + k0 * w1) / inertia;
+        let fz0 = k1 * w0 - s * k1 * (r[0] - w0) + w0 * th0 * z2;
+        let fz1 = k1 * w1 - s * k1 * (r[1] - w1) + w1 * th1 * z2p;
+        let LinearFlow { phi: f, g0, g1 } = self.linear;
+        let v_new = f[0][0] * v_hat
+            + f[0][1] * z1
+            + (g0[0][0] * fv0 + g0[0][1] * fz0)
+            + (g1[0][0] * fv1 + g1[0][1] * fz1);
+        let z1_new = f[1][0] * v_hat
+            + f[1][1] * z1
+            + (g0[1][0] * fv0 + g0[1][1] * fz0)
+            + (g1[1][0] * fv1 + g1[1][1] * fz1);
+        // (29) and θ̂ by the trapezoidal rule; φ̂ back from θ̂ by (25).
+        let z2_new = z2 - half * dt * (w0 * z1 + w1 * z1_new);
+        let phi_new = match held {
+            Some(_) => phi,
+            None => {
+                let theta = th0 + half * dt * (dth0 + theta_rate(w1, z1_new, z2_new));
+                theta - c * w1 * w1 * z2_new
+            }
+        };
+        ObserverStates {
+            v_hat: v_new,
+            z1_hat: z1_new,
+            z2_hat: z2_new,
+            phi_hat: phi_new,
+        }
+    }
+
+    /// RK4 over the span with the held command and linearly interpolated signals.
+    #[allow(clippy::too_many_arguments)]
+    fn rk4(
+        &self,
+        mut q: ObserverStates<T>,
+        w: [T; 2],
+        r: [T; 2],
+        u: T,
+        s: T,
+        held: Option<T>,
+        intervals: u32,
+    ) -> ObserverStates<T> {
+        let [v0, v1] = w;
+        let [vd0, vd1] = r;
+        let m = self.params.substeps * intervals;
+        let inv_m = T::one() / T::of(f64::from(m));
+        let half = T::of(0.5);
+        let input_at = |fraction: T| ObserverInput {
+            velocity: v0 + (v1 - v0) * fraction,
+            command: u,
+            reference: vd0 + (vd1 - vd0) * fraction,
+            s,
         };
         let dt = self.dt;
         for j in 0..m {
@@ -511,11 +795,92 @@ impl<T: Float> AecConfig<T> {
                 .axpy(T::of(2.0) * sixth, k3)
                 .axpy(sixth, k4);
         }
-        state.v_hat = q.v_hat;
-        state.z1_hat = q.z1_hat;
-        state.z2_hat = q.z2_hat;
-        state.phi_hat = q.phi_hat;
+        q
     }
+}
+
+impl<T: Float> LinearFlow<T> {
+    /// `Φ`, `G0`, `G1` over `dt`, computed in f64 from the matrix exponential of the
+    /// augmented system `d/dt (x, p, q) = (A x + p, q, 0)`, whose flow over `dt` is
+    /// `[[Φ, Γ0, Γq], [0, I, dt I], [0, 0, I]]`; then `G1 = Γq/dt`, `G0 = Γ0 − G1`.
+    fn new(inertia: f64, k0: f64, k1: f64, dt: f64) -> Self {
+        let mut e = [[0.0f64; 6]; 6];
+        e[0][0] = -k0 / inertia;
+        e[0][1] = 1.0 / inertia;
+        e[1][0] = -k1;
+        for i in 0..2 {
+            e[i][2 + i] = 1.0;
+            e[2 + i][4 + i] = 1.0;
+        }
+        for row in &mut e {
+            for x in row.iter_mut() {
+                *x *= dt;
+            }
+        }
+        let x = expm(&e);
+        let mut out = Self {
+            phi: [[T::zero(); 2]; 2],
+            g0: [[T::zero(); 2]; 2],
+            g1: [[T::zero(); 2]; 2],
+        };
+        for i in 0..2 {
+            for j in 0..2 {
+                let g1 = x[i][4 + j] / dt;
+                out.phi[i][j] = T::of(x[i][j]);
+                out.g1[i][j] = T::of(g1);
+                out.g0[i][j] = T::of(x[i][2 + j] - g1);
+            }
+        }
+        out
+    }
+}
+
+/// The matrix exponential of a 6×6 matrix by scaling and squaring of its Taylor series
+/// (the argument is scaled until its infinity norm is below 1/2; 20 terms then leave a
+/// truncation error below 1e-25 relative).
+#[allow(clippy::needless_range_loop)]
+fn expm(a: &[[f64; 6]; 6]) -> [[f64; 6]; 6] {
+    let norm = a
+        .iter()
+        .map(|row| row.iter().map(|v| v.abs()).sum::<f64>())
+        .fold(0.0, f64::max);
+    let mut squarings = 0;
+    let mut scale = 1.0;
+    while norm * scale > 0.5 && squarings < 200 {
+        scale *= 0.5;
+        squarings += 1;
+    }
+    let mul = |x: &[[f64; 6]; 6], y: &[[f64; 6]; 6]| {
+        let mut z = [[0.0f64; 6]; 6];
+        for i in 0..6 {
+            for j in 0..6 {
+                z[i][j] = (0..6).map(|k| x[i][k] * y[k][j]).sum();
+            }
+        }
+        z
+    };
+    let mut m = *a;
+    for row in &mut m {
+        for x in row.iter_mut() {
+            *x *= scale;
+        }
+    }
+    // Horner: I + M (I + M/2 (I + M/3 (…))).
+    let mut acc = [[0.0f64; 6]; 6];
+    for k in (1..=20).rev() {
+        let mut t = mul(&m, &acc);
+        for i in 0..6 {
+            for j in 0..6 {
+                t[i][j] /= k as f64;
+            }
+            t[i][i] += 1.0;
+        }
+        acc = t;
+    }
+    for _ in 0..squarings {
+        acc = mul(&acc, &acc);
+    }
+    acc
 }
 
 /// Largest root modulus of `λ² + (k0/J) λ + k1/J`, the observer's (v̂, ẑ1) pair.
@@ -559,6 +924,8 @@ impl<T: Float> Compensator<T> for AecConfig<T> {
             state.z2_hat,
             state.v_hat,
             state.mode.s(),
+            state.fault.flag(),
+            state.fault.count_value(),
         ];
         for (signal, value) in AEC_SIGNALS.iter().zip(values) {
             sink(signal, value);
@@ -737,10 +1104,10 @@ mod tests {
 
     /// Error of the sampled observer at `t_end` against a very finely integrated
     /// continuous observer fed the exact velocity and the same held command.
-    fn observer_error<T: Float>(h: f64, t_end: f64) -> f64 {
+    fn observer_error<T: Float>(h: f64, t_end: f64, integrator: Integrator) -> f64 {
         let mut p = AecParams::<T>::paper_simulation();
         p.sample_time = T::of(h);
-        let c = AecConfig::new(p).unwrap();
+        let c = AecConfig::new(p).unwrap().with_integrator(integrator);
         let n = (t_end / h).round() as usize;
         let mut s = AecState::<T>::with_estimates(T::of(0.01), T::of(0.05), T::of(-0.1));
         for k in 0..=n {
@@ -802,19 +1169,37 @@ mod tests {
         e.iter().map(|x| x * x).sum::<f64>().sqrt()
     }
 
-    /// The sampled observer converges to the continuous one at second order in `h`.
+    /// The sampled observer converges to the continuous one at second order in `h`,
+    /// with either discretisation.
     #[test]
     fn observer_discretisation_is_second_order() {
         let t_end = 0.64;
-        let errors: [f64; 3] = [4e-3, 2e-3, 1e-3].map(|h| observer_error::<f64>(h, t_end));
-        for w in errors.windows(2) {
-            let ratio = w[0] / w[1];
-            assert!(
-                (3.3..4.8).contains(&ratio),
-                "halving h should divide the error by ~4, got {ratio} ({errors:?})"
-            );
+        for integrator in [Integrator::ExponentialTrapezoid, Integrator::Rk4] {
+            let errors: [f64; 3] =
+                [4e-3, 2e-3, 1e-3].map(|h| observer_error::<f64>(h, t_end, integrator));
+            for w in errors.windows(2) {
+                let ratio = w[0] / w[1];
+                assert!(
+                    (3.3..4.8).contains(&ratio),
+                    "{integrator:?}: halving h should divide the error by ~4, got {ratio} ({errors:?})"
+                );
+            }
+            assert!(errors[2] < 1e-3, "{integrator:?}: {errors:?}");
         }
-        assert!(errors[2] < 1e-3, "{errors:?}");
+    }
+
+    /// The default discretisation is as accurate as RK4 on the whole field: at each h
+    /// its error against the continuous observer is within 5 % of RK4's (both are
+    /// dominated by the linear interpolation of the velocity), and the two agree with
+    /// each other far below that error.
+    #[test]
+    fn exponential_trapezoid_is_as_accurate_as_rk4() {
+        for h in [4e-3, 2e-3, 1e-3] {
+            let fast = observer_error::<f64>(h, 0.64, Integrator::ExponentialTrapezoid);
+            let rk4 = observer_error::<f64>(h, 0.64, Integrator::Rk4);
+            std::println!("h = {h}: exponential-trapezoid {fast:e}, RK4 {rk4:e}");
+            assert!(fast <= 1.05 * rk4, "h = {h}: {fast} vs RK4 {rk4}");
+        }
     }
 
     /// The same algorithm in `T` against f64, through the crate's generic helper.

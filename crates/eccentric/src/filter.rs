@@ -23,6 +23,12 @@
 //! the sample. The inner compensator knows nothing of the filter: any model it keeps of
 //! the path from its command to the measured output (the AFC's `P̂`) must include `F`.
 //!
+//! The inner compensator checks its own input ([`crate::fault`]); the composition checks
+//! the inner command: one that is not finite (from a compensator that does not protect
+//! itself) and a filter output that would not be finite are refused, the last filtered
+//! command held and the filter state untouched, counted in [`PrefilteredState::fault`]
+//! and reported as `prefilter_fault` / `prefilter_faults` after the inner telemetry.
+//!
 //! ## Where the matrices come from
 //!
 //! The laboratory crate (`eccentric-sim`, module `lti`) builds them from a
@@ -48,6 +54,7 @@
 //! `f32` filter is checked as it will run).
 
 use crate::compensator::{Compensator, Signal, Trigger};
+use crate::fault::{FaultKind, FaultState, fault_signals};
 use crate::{ConfigError, Float, Mode};
 
 /// The matrices of a [`StateSpaceFilter`].
@@ -213,7 +220,15 @@ pub struct PrefilteredState<S, T, const N: usize> {
     pub inner: S,
     /// The filter's state.
     pub filter: [T; N],
+    /// The last filtered command, held when the inner command is refused.
+    pub last_command: T,
+    /// Refused inner commands.
+    pub fault: FaultState<T>,
 }
+
+/// The telemetry a [`Prefiltered`] appends to its inner compensator's.
+pub const PREFILTER_FAULT_SIGNALS: [Signal; 2] =
+    fault_signals("prefilter_fault", "prefilter_faults");
 
 impl<S, T: Float, const N: usize> PrefilteredState<S, T, N> {
     /// The inner compensator's state `inner`, with the filter at rest.
@@ -221,6 +236,8 @@ impl<S, T: Float, const N: usize> PrefilteredState<S, T, N> {
         Self {
             inner,
             filter: [T::zero(); N],
+            last_command: T::zero(),
+            fault: FaultState::new(),
         }
     }
 }
@@ -248,7 +265,24 @@ impl<T: Float, C: Compensator<T>, const N: usize> Compensator<T> for Prefiltered
 
     fn update(&self, state: &mut Self::State, input: C::Input) -> T {
         let command = self.inner.update(&mut state.inner, input);
-        self.filter.step(&mut state.filter, command)
+        let y = self.filter.output(&state.filter, command);
+        let mut next = state.filter;
+        self.filter.advance(&mut next, command);
+        // The interval a refused command spans is one trigger of the inner compensator;
+        // the record has no rate check, so its value does not matter.
+        let none = T::zero();
+        if !command.is_finite() {
+            state.fault.reject(FaultKind::NotFinite, none);
+            return state.last_command;
+        }
+        if !(y.is_finite() && next.iter().all(|x| x.is_finite())) {
+            state.fault.reject(FaultKind::Result, none);
+            return state.last_command;
+        }
+        state.filter = next;
+        state.last_command = y;
+        state.fault.accept(command);
+        y
     }
 
     fn trigger(&self) -> Trigger<T> {
@@ -261,6 +295,8 @@ impl<T: Float, C: Compensator<T>, const N: usize> Compensator<T> for Prefiltered
 
     fn telemetry(&self, state: &Self::State, sink: &mut dyn FnMut(&Signal, T)) {
         self.inner.telemetry(&state.inner, sink);
+        sink(&PREFILTER_FAULT_SIGNALS[0], state.fault.flag());
+        sink(&PREFILTER_FAULT_SIGNALS[1], state.fault.count_value());
     }
 }
 
@@ -526,7 +562,17 @@ mod tests {
         }
         let mut names = std::vec::Vec::new();
         composed.telemetry(&state, &mut |s, _| names.push(s.name));
-        assert_eq!(names, ["integral", "saturated"]);
+        assert_eq!(
+            names,
+            [
+                "integral",
+                "saturated",
+                "fault",
+                "faults",
+                "prefilter_fault",
+                "prefilter_faults"
+            ]
+        );
         worst
     }
 

@@ -99,6 +99,7 @@
 //! as [`FrictionCompensated`] does.
 
 use crate::compensator::{Compensator, Signal, Split, Trigger, VelocityInput};
+use crate::fault::{FaultKind, FaultState, Plausibility, all_finite, fault_signals};
 use crate::validate::{non_negative, positive};
 use crate::{ConfigError, Float, Mode};
 
@@ -272,6 +273,7 @@ pub struct FrictionFeedforwardParams<T> {
 pub struct FrictionFeedforwardConfig<T> {
     model: LuGre<T>,
     sample_time: T,
+    plausibility: Plausibility<T>,
 }
 
 /// The feedforward's memory, public for telemetry.
@@ -286,6 +288,8 @@ pub struct FrictionFeedforwardState<T> {
     /// False until the first sample: the first call starts `η̂` in steady state at
     /// `v_d(0)` (see the module docs).
     pub primed: bool,
+    /// Refused reference samples (see [`crate::fault`]).
+    pub fault: FaultState<T>,
 }
 
 impl<T: Float> FrictionFeedforwardState<T> {
@@ -302,6 +306,7 @@ impl<T: Float> FrictionFeedforwardState<T> {
             force: T::zero(),
             last_velocity: velocity,
             primed: true,
+            fault: FaultState::new(),
         }
     }
 }
@@ -311,7 +316,25 @@ impl<T: Float> FrictionFeedforwardConfig<T> {
     pub fn new(params: FrictionFeedforwardParams<T>) -> Result<Self, ConfigError> {
         let model = LuGre::new(params.model)?;
         let sample_time = positive("sample_time", params.sample_time)?;
-        Ok(Self { model, sample_time })
+        Ok(Self {
+            model,
+            sample_time,
+            plausibility: Plausibility::finite_only(),
+        })
+    }
+
+    /// This configuration with the reference velocity checked by `plausibility` (see
+    /// [`crate::fault`]); by default only a non-finite reference is refused.
+    pub fn with_plausibility(self, plausibility: Plausibility<T>) -> Self {
+        Self {
+            plausibility,
+            ..self
+        }
+    }
+
+    /// The plausibility check of the reference velocity.
+    pub fn plausibility(&self) -> &Plausibility<T> {
+        &self.plausibility
     }
 
     /// The friction model.
@@ -325,29 +348,46 @@ impl<T: Float> FrictionFeedforwardConfig<T> {
     }
 
     /// Advances `η̂` from the last sample to this one and returns `F̂` (N m) for the
-    /// reference velocity `v_d` (rad/s) of this sample.
+    /// reference velocity `v_d` (rad/s) of this sample. A refused reference (not finite,
+    /// or implausible) or a non-finite result holds the last `F̂` and leaves `η̂` alone.
     fn predict(&self, state: &mut FrictionFeedforwardState<T>, reference_velocity: T) -> T {
         let vd = reference_velocity;
-        let m = &self.model;
-        if state.primed {
-            let mid = (state.last_velocity + vd) * T::of(0.5);
-            state.eta_hat = m.step(state.eta_hat, mid, self.sample_time);
-        } else {
-            state.eta_hat = m.steady_state_eta(vd);
-            state.primed = true;
+        let h = self.sample_time;
+        if let Some(kind) = self.plausibility.check(&state.fault, vd, h) {
+            state.fault.reject(kind, h);
+            return state.force;
         }
+        let m = &self.model;
+        let eta_hat = if state.primed {
+            let mid = (state.last_velocity + vd) * T::of(0.5);
+            m.step(state.eta_hat, mid, h)
+        } else {
+            m.steady_state_eta(vd)
+        };
+        let force = m.force(eta_hat, vd);
+        if !all_finite([eta_hat, force]) {
+            state.fault.reject(FaultKind::Result, h);
+            return state.force;
+        }
+        state.eta_hat = eta_hat;
+        state.primed = true;
         state.last_velocity = vd;
-        state.force = m.force(state.eta_hat, vd);
-        state.force
+        state.force = force;
+        state.fault.accept(vd);
+        force
     }
 }
 
 /// The feedforward's telemetry, in the order [`Compensator::telemetry`] reports it.
-pub const FRICTION_FEEDFORWARD_SIGNALS: [Signal; 1] = [Signal::new(
-    "friction_feedforward",
-    "N m",
-    "friction feedforward F̂",
-)];
+pub const FRICTION_FEEDFORWARD_SIGNALS: [Signal; 3] = [
+    Signal::new("friction_feedforward", "N m", "friction feedforward F̂"),
+    FEEDFORWARD_FAULT_SIGNALS[0],
+    FEEDFORWARD_FAULT_SIGNALS[1],
+];
+
+/// The feedforward's fault record, named apart from the compensator it is added to.
+pub const FEEDFORWARD_FAULT_SIGNALS: [Signal; 2] =
+    fault_signals("feedforward_fault", "feedforward_faults");
 
 /// A [`FrictionFeedforwardConfig`] with its state: `F̂` as one object.
 pub type FrictionFeedforward<T> = Split<FrictionFeedforwardConfig<T>, FrictionFeedforwardState<T>>;
@@ -368,7 +408,10 @@ impl<T: Float> Compensator<T> for FrictionFeedforwardConfig<T> {
     }
 
     fn telemetry(&self, state: &FrictionFeedforwardState<T>, sink: &mut dyn FnMut(&Signal, T)) {
-        sink(&FRICTION_FEEDFORWARD_SIGNALS[0], state.force);
+        let values = [state.force, state.fault.flag(), state.fault.count_value()];
+        for (signal, value) in FRICTION_FEEDFORWARD_SIGNALS.iter().zip(values) {
+            sink(signal, value);
+        }
     }
 }
 
@@ -855,7 +898,8 @@ mod tests {
     }
 
     /// The composition's mode reaches the inner compensator, and its telemetry is the
-    /// inner compensator's signals followed by `friction_feedforward` with the value F̂.
+    /// inner compensator's signals followed by `friction_feedforward` with the value F̂
+    /// and the feedforward's own fault record.
     #[test]
     fn composition_forwards_the_mode_and_appends_its_telemetry() {
         use crate::aec::{AEC_SIGNALS, AecConfig, AecParams, AecState};
@@ -872,9 +916,13 @@ mod tests {
             values.push(v);
         });
         let mut expected: std::vec::Vec<&str> = AEC_SIGNALS.iter().map(|s| s.name).collect();
-        expected.push("friction_feedforward");
+        expected.extend([
+            "friction_feedforward",
+            "feedforward_fault",
+            "feedforward_faults",
+        ]);
         assert_eq!(names, expected);
-        assert_eq!(values.last().copied(), Some(state.feedforward.force));
+        assert_eq!(values[values.len() - 3], state.feedforward.force);
         assert!((state.feedforward.force - 0.71).abs() < 1e-12);
         assert!(u.is_finite());
     }

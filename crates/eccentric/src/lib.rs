@@ -48,6 +48,7 @@
 pub mod aec;
 pub mod afc;
 pub mod compensator;
+pub mod fault;
 pub mod filter;
 pub mod friction;
 pub mod pi;
@@ -57,6 +58,7 @@ mod float;
 mod validate;
 
 pub use compensator::{AfcInput, Compensator, Signal, Split, Trigger, VelocityInput};
+pub use fault::{FaultKind, FaultState, Plausibility, PlausibilityParams};
 pub use float::Float;
 
 /// What the compensator should track at one sample.

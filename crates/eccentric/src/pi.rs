@@ -29,6 +29,17 @@
 //! command back. So the integrator holds at the value it had when the limit was reached
 //! and the regulator leaves saturation as soon as the error changes sign.
 //!
+//! ## Bad measurements
+//!
+//! A measured velocity that is not finite, or implausible by the configured
+//! [`Plausibility`] ([`PiConfig::with_plausibility`]; by default only NaN and ±∞ are
+//! refused), is refused for that sample ([`crate::fault`]): the last command is held,
+//! the integrator untouched, [`PiState::fault`] counts it. A non-finite setpoint or a
+//! result that would not be finite (an integrator overflowing) is refused the same way.
+//! Before this, a NaN error made `max(−limit)` return the full negative limit for good
+//! (`f64::max` ignores NaN) and, without a limit, one infinite sample made every later
+//! command infinite.
+//!
 //! ## Stable range
 //!
 //! On the rigid plant `J dv/dt = u` with a zero-order hold, the P loop's discrete pole is
@@ -36,6 +47,7 @@
 //! `k_P = 50 J`, `h = 1` ms gives 0.05.
 
 use crate::compensator::{Compensator, Signal, Split, Trigger, VelocityInput};
+use crate::fault::{FAULT_SIGNALS, FaultKind, FaultState, Plausibility, all_finite};
 use crate::validate::{non_negative, positive};
 use crate::{ConfigError, Float};
 
@@ -58,6 +70,7 @@ pub struct PiParams<T> {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PiConfig<T> {
     params: PiParams<T>,
+    plausibility: Plausibility<T>,
 }
 
 /// The regulator's memory.
@@ -67,12 +80,18 @@ pub struct PiState<T> {
     pub integral: T,
     /// Whether the last command was clamped.
     pub saturated: bool,
+    /// The last command returned, held when a sample is refused.
+    pub last_command: T,
+    /// Refused samples (see [`crate::fault`]).
+    pub fault: FaultState<T>,
 }
 
 /// The PI's telemetry, in the order [`Compensator::telemetry`] reports it.
-pub const PI_SIGNALS: [Signal; 2] = [
+pub const PI_SIGNALS: [Signal; 4] = [
     Signal::new("integral", "N m", "integral term"),
     Signal::new("saturated", "-", "output clamped"),
+    FAULT_SIGNALS[0],
+    FAULT_SIGNALS[1],
 ];
 
 impl<T: Float> PiConfig<T> {
@@ -94,12 +113,24 @@ impl<T: Float> PiConfig<T> {
                 field: "output_limit",
             });
         }
-        Ok(Self { params })
+        Ok(Self {
+            params,
+            plausibility: Plausibility::finite_only(),
+        })
     }
 
-    /// The validated parameters.
-    pub fn params(&self) -> &PiParams<T> {
-        &self.params
+    /// This configuration with the measured velocity checked by `plausibility` (range in
+    /// rad/s, rate in rad/s²; see [`crate::fault`]).
+    pub fn with_plausibility(self, plausibility: Plausibility<T>) -> Self {
+        Self {
+            plausibility,
+            ..self
+        }
+    }
+
+    /// The plausibility check of the measured velocity.
+    pub fn plausibility(&self) -> &Plausibility<T> {
+        &self.plausibility
     }
 }
 
@@ -118,19 +149,35 @@ impl<T: Float> Compensator<T> for PiConfig<T> {
             measurement,
         } = input;
         let p = &self.params;
-        let e = setpoint.velocity - measurement.velocity;
+        let h = p.sample_time;
+        let v = measurement.velocity;
+        let refused = if !all_finite([setpoint.velocity, setpoint.acceleration]) {
+            Some(FaultKind::NotFinite)
+        } else {
+            self.plausibility.check(&state.fault, v, h)
+        };
+        if let Some(kind) = refused {
+            state.fault.reject(kind, h);
+            return state.last_command;
+        }
+        let e = setpoint.velocity - v;
         let base = p.inertia * setpoint.acceleration + p.kp * e;
-        let candidate = state.integral + p.ki * p.sample_time * e;
+        let candidate = state.integral + p.ki * h * e;
         let unclamped = base + candidate;
         let limit = p.output_limit;
         let winds_up =
             (unclamped > limit && e > T::zero()) || (unclamped < -limit && e < T::zero());
-        if !winds_up {
-            state.integral = candidate;
-        }
-        let raw = base + state.integral;
+        let integral = if winds_up { state.integral } else { candidate };
+        let raw = base + integral;
         let u = raw.max(-limit).min(limit);
+        if !all_finite([integral, u]) {
+            state.fault.reject(FaultKind::Result, h);
+            return state.last_command;
+        }
+        state.integral = integral;
         state.saturated = u != raw;
+        state.last_command = u;
+        state.fault.accept(v);
         u
     }
 
@@ -140,8 +187,15 @@ impl<T: Float> Compensator<T> for PiConfig<T> {
 
     fn telemetry(&self, state: &PiState<T>, sink: &mut dyn FnMut(&Signal, T)) {
         let saturated = if state.saturated { T::one() } else { T::zero() };
-        sink(&PI_SIGNALS[0], state.integral);
-        sink(&PI_SIGNALS[1], saturated);
+        let values = [
+            state.integral,
+            saturated,
+            state.fault.flag(),
+            state.fault.count_value(),
+        ];
+        for (signal, value) in PI_SIGNALS.iter().zip(values) {
+            sink(signal, value);
+        }
     }
 }
 

@@ -1,0 +1,140 @@
+//! Setups shared by the criterion benchmarks and the instruction counter
+//! (`examples/instructions.rs`), so that both measure the same thing.
+
+use eccentric::aec::{AecConfig, AecState};
+use eccentric::afc::{AfcConfig, AfcParams, Algorithm};
+use eccentric::filter::{StateSpaceFilter, StateSpaceParams};
+use eccentric::{Compensator, Float, Measurement, Mode, Setpoint, VelocityInput};
+
+/// `n` samples of the AEC in closed loop on the paper's rigid plant
+/// `J dv/dt = u + 0.1 cos(0.2 x)` (integrated in f64 by 10 Euler substeps a sample),
+/// tracking `20 cos(1.5 t)`, recorded after `warm` samples: the state at the start of
+/// the record and the inputs the compensator saw. Replaying them from that state
+/// repeats the closed loop exactly, without the plant's cost (an open-loop input makes
+/// the observer diverge within seconds, and the update would then be timed on
+/// infinities).
+pub fn aec_closed_loop<T: Float>(
+    config: &AecConfig<T>,
+    warm: usize,
+    n: usize,
+) -> (AecState<T>, Vec<VelocityInput<T>>) {
+    let mut state = AecState::new(T::zero());
+    config.set_mode(&mut state, Mode::Compensator);
+    let (j, h) = (0.0022, 1e-3);
+    let (mut x, mut v) = (0.0f64, 20.0f64);
+    let mut start = state;
+    let mut inputs = Vec::with_capacity(n);
+    for k in 0..warm + n {
+        let t = k as f64 * h;
+        let input = VelocityInput::new(
+            Setpoint {
+                velocity: T::of(20.0 * (1.5 * t).cos()),
+                acceleration: T::of(-30.0 * (1.5 * t).sin()),
+            },
+            Measurement {
+                position: T::of(x),
+                velocity: T::of(v),
+            },
+        );
+        if k == warm {
+            start = state;
+        }
+        if k >= warm {
+            inputs.push(input);
+        }
+        let u = config.update(&mut state, input).as_f64();
+        for _ in 0..10 {
+            let a = (u + 0.1 * (0.2 * x).cos()) / j;
+            x += v * h / 10.0;
+            v += a * h / 10.0;
+        }
+    }
+    (start, inputs)
+}
+
+/// A stable order-N filter: a chain of lightly damped first-order sections.
+pub fn filter<T: Float, const N: usize>(d: f64) -> StateSpaceFilter<T, N> {
+    let mut p = StateSpaceParams::<T, N>::default();
+    for i in 0..N {
+        p.a[i][i] = T::of(0.999 - 0.001 * i as f64);
+        if i > 0 {
+            p.a[i][i - 1] = T::of(0.01);
+        }
+        p.c[i] = T::of(0.1);
+    }
+    p.b[0] = T::one();
+    p.d = T::of(d);
+    StateSpaceFilter::new(p).unwrap()
+}
+
+pub fn afc_config<T: Float, const N: usize>() -> AfcConfig<T, N> {
+    AfcConfig::new(AfcParams {
+        plant_estimate: filter(0.0),
+        regressor_estimate: filter(0.002),
+        gain: T::of(100.0),
+        sample_time: T::of(1e-3),
+        algorithm: Algorithm::AugmentedError,
+        command_lead: T::of(0.5e-3),
+    })
+    .unwrap()
+}
+
+pub fn afc_inputs<T: Float>() -> Vec<(T, T, T)> {
+    (0..1000)
+        .map(|k| {
+            let t = f64::from(k) * 1e-3;
+            let alpha = 18.0 * t - 2.4 * (6.0 * t).sin();
+            (
+                T::of(0.1 * (25.0 * t).sin()),
+                T::of(alpha.rem_euclid(std::f64::consts::TAU)),
+                T::of(18.0 - 14.4 * (6.0 * t).cos()),
+            )
+        })
+        .collect()
+}
+
+/// The repetitive compensator of the benchmarks: the paper's plant, `L = 36`, a 12-tap
+/// `K̄1` (the least-squares design's shape), the given `K2` and inner loop.
+pub fn repetitive_config<T: Float>(
+    inner_loop: eccentric::repetitive::InnerLoop<T>,
+    k2: &[f64],
+) -> eccentric::repetitive::RepetitiveConfig<T, Vec<T>> {
+    use eccentric::repetitive::{FirstOrderModel, RepetitiveConfig, RepetitiveParams};
+    let k1_bar: Vec<T> = [
+        -0.3820, -0.1459, -0.0557, -0.0213, -0.0081, -0.0031, -0.0012, -0.0005, -0.0002, -0.0001,
+        -0.00003, -0.00001,
+    ]
+    .iter()
+    .map(|&x| T::of(x))
+    .collect();
+    RepetitiveConfig::new(RepetitiveParams {
+        model: FirstOrderModel::from_physical(T::of(0.1), T::one(), T::one()),
+        sample_angle: T::of(core::f64::consts::TAU / 36.0),
+        period_samples: 36,
+        k1_bar,
+        k2: k2.iter().map(|&x| T::of(x)).collect(),
+        inner_loop,
+        output_limit: T::infinity(),
+    })
+    .unwrap()
+}
+
+/// A periodic speed ripple at 20 rad/s, one sample per `2π/36` of rotation.
+pub fn repetitive_inputs<T: Float>() -> Vec<VelocityInput<T>> {
+    let dtheta = core::f64::consts::TAU / 36.0;
+    (0..360)
+        .map(|i| {
+            let theta = f64::from(i) * dtheta;
+            VelocityInput::new(
+                Setpoint {
+                    velocity: T::of(20.0),
+                    acceleration: T::zero(),
+                },
+                Measurement {
+                    position: T::of(theta),
+                    velocity: T::of(20.0 + 0.2 * theta.sin() + 0.05 * (3.0 * theta).cos()),
+                },
+            )
+        })
+        .collect()
+}
