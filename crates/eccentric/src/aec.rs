@@ -936,6 +936,7 @@ impl<T: Float> Compensator<T> for AecConfig<T> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::fault::PlausibilityParams;
     use proptest::prelude::*;
 
     fn config<T: Float>() -> AecConfig<T> {
@@ -1357,5 +1358,152 @@ mod tests {
         assert_eq!(reversal_gap::<f64>(), 0.0);
         let gap = reversal_gap::<f32>();
         assert!(gap < 1e-3, "f32 command deviates by {gap} N m");
+    }
+    /// The configuration of the robustness tests: a plausible speed range of ±100 rad/s,
+    /// at most 300 rad/s² (the plant's largest acceleration is about 120 rad/s²), and θ̂
+    /// projected onto [0, 1] (θ = ω² ≥ 0; 1 is five cycles of disturbance per radian).
+    fn robust<T: Float>() -> AecConfig<T> {
+        let check = Plausibility::new(PlausibilityParams {
+            min: T::of(-100.0),
+            max: T::of(100.0),
+            max_rate: T::of(300.0),
+        })
+        .unwrap();
+        config::<T>()
+            .with_plausibility(check)
+            .with_theta_range(T::zero(), T::one())
+            .unwrap()
+    }
+
+    /// Closed loop on the rigid plant from converged estimates (θ̂ = ω², ẑ1 = d(0)),
+    /// with the faults of `faults` from sample `first` on.
+    fn recovery<T: Float>(
+        c: &AecConfig<T>,
+        first: usize,
+        faults: &[crate::testing::Corruption],
+    ) -> crate::testing::Recovery {
+        use crate::testing::{RigidPlant, corrupt_velocity, fault_recovery};
+        let mut s = AecState::with_estimates(T::of(0.04), T::of(0.1), T::zero());
+        s.mode = Mode::Compensator;
+        fault_recovery(
+            c,
+            s,
+            RigidPlant::new(),
+            |p, k| p.input(k),
+            corrupt_velocity,
+            |p, u| p.advance(u),
+            6000,
+            first,
+            faults,
+        )
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(16))]
+        /// Any input at all, in bursts of up to 80 samples, f32 and f64, with the default
+        /// (unbounded) configuration and the robust one: every command is finite.
+        #[test]
+        fn every_command_is_finite_whatever_the_input(
+            (first, faults) in crate::testing::burst(500..1500, 80, crate::testing::anything()),
+        ) {
+            for r in [
+                recovery(&config::<f64>(), first, &faults),
+                recovery(&config::<f32>(), first, &faults),
+                recovery(&robust::<f64>(), first, &faults),
+                recovery(&robust::<f32>(), first, &faults),
+            ] {
+                prop_assert!(r.finite, "a command was not finite");
+            }
+        }
+
+        /// Bursts of up to 20 samples of the faults the check can tell (NaN, ±∞, ±1e30,
+        /// glitches of 6–10⁴ rad/s, a sensor pinned beyond ±100 rad/s) mixed with the
+        /// errors it cannot (a stale dropout, glitches below 0.25 rad/s), f32 and f64:
+        /// within 0.5 s of the end of the faults the command is back within 1 % of the
+        /// fault-free run's (the metric of `testing::fault_recovery`).
+        #[test]
+        fn recovers_from_any_fault_burst(
+            (first, faults) in crate::testing::burst(
+                2000..3000, 20, crate::testing::recoverable(6.3, 100.0, 0.25)),
+        ) {
+            for (name, r) in [
+                ("f64", recovery(&robust::<f64>(), first, &faults)),
+                ("f32", recovery(&robust::<f32>(), first, &faults)),
+            ] {
+                prop_assert!(r.finite, "{name}: a command was not finite");
+                prop_assert!(r.recovery <= 500, "{name}: recovered after {} samples", r.recovery);
+            }
+        }
+    }
+
+    /// The faults of issue 11, sample by sample: without a range, a +200 rad/s glitch
+    /// leaves θ̂ far from ω² (here 0.009 for 0.04, in the issue's run 72.6) and a +10⁴
+    /// one sends it to an absurd value (before: NaN); one NaN used to make every later
+    /// command NaN, the defaults refuse it; with the plausibility check every glitch is
+    /// refused, and the projection alone keeps θ̂ in its interval.
+    #[test]
+    fn one_bad_sample_no_longer_poisons_the_compensator() {
+        use crate::testing::Corruption::{Glitch, Nan};
+        let theta_after = |c: &AecConfig<f64>, fault| {
+            let mut s = AecState::with_estimates(0.04, 0.1, 0.0);
+            s.mode = Mode::Compensator;
+            let mut p = crate::testing::RigidPlant::new();
+            let mut u_last = 0.0;
+            for k in 0..4000 {
+                let mut input = p.input::<f64>(k);
+                if k == 1000 {
+                    input.measurement.velocity =
+                        crate::testing::Corruption::apply(fault, input.measurement.velocity, 0.0);
+                }
+                u_last = c.update(&mut s, input);
+                p.advance(u_last);
+            }
+            (s.theta_hat, u_last, s.fault.count)
+        };
+        let unprotected = config::<f64>();
+        let (theta, _, _) = theta_after(&unprotected, Glitch(200.0));
+        assert!(
+            (theta - 0.04).abs() > 0.02,
+            "θ̂ = {theta} after +200 rad/s, unprotected"
+        );
+        // Finite but absurd: the defaults refuse only non-finite values.
+        let (theta, u, _) = theta_after(&unprotected, Glitch(1e4));
+        assert!(theta.abs() > 1e6 && u.is_finite(), "θ̂ = {theta}");
+        // The default refuses the NaN and recovers.
+        let (theta, u, faults) = theta_after(&unprotected, Nan);
+        assert!(
+            u.is_finite() && (theta - 0.04).abs() < 0.01 && faults == 1,
+            "{theta} {u}"
+        );
+        for glitch in [200.0, 1e4, -1e30] {
+            let (theta, u, faults) = theta_after(&robust(), Glitch(glitch));
+            assert_eq!(faults, 1, "the glitch {glitch} is refused");
+            assert!(
+                u.is_finite() && (theta - 0.04).abs() < 0.01,
+                "{glitch}: θ̂ = {theta}"
+            );
+        }
+        // The projection alone bounds θ̂ when the glitch is accepted.
+        let projected = config::<f64>().with_theta_range(0.0, 1.0).unwrap();
+        let (theta, u, _) = theta_after(&projected, Glitch(200.0));
+        assert!(u.is_finite() && (0.0..=1.0).contains(&theta), "{theta}");
+    }
+
+    #[test]
+    fn refuses_a_bad_projection_interval_and_lead() {
+        let c = config::<f64>();
+        assert_eq!(
+            c.with_theta_range(1.0, 0.0).unwrap_err().field(),
+            "theta_range"
+        );
+        assert_eq!(
+            c.with_theta_range(f64::NAN, 1.0).unwrap_err().field(),
+            "theta_range"
+        );
+        assert_eq!(
+            c.with_command_lead(-1e-3).unwrap_err().field(),
+            "command_lead"
+        );
+        assert!(c.with_theta_range(f64::NEG_INFINITY, 0.5).is_ok());
     }
 }

@@ -142,6 +142,7 @@
 //! capped at about `1/h` by the sampling.
 
 use crate::compensator::{AfcInput, Compensator, Signal, Split, Trigger};
+use crate::fault::{FAULT_SIGNALS, FaultKind, FaultState, Plausibility, all_finite};
 use crate::filter::StateSpaceFilter;
 use crate::validate::{non_negative, positive};
 use crate::{ConfigError, Float};
@@ -181,6 +182,12 @@ pub struct AfcConfig<T, const N: usize> {
     params: AfcParams<T, N>,
     /// `g h`.
     gh: T,
+    /// The check of the measured output.
+    plausibility: Plausibility<T>,
+    /// The radius `R` of the ball `‖θ‖ ≤ R` that `θ` is projected onto (∞: none).
+    theta_bound: T,
+    /// The leakage `σ` (1/s) and its factor over one sample, `e^{−σh}`.
+    leakage: (T, T),
 }
 
 /// The state of the compensator in the parameter form (eqs. (7)–(9)).
@@ -207,11 +214,13 @@ pub struct AfcState<T, const N: usize> {
     pub command: T,
     /// The frequency `ω_d` of the last sample (rad/s).
     pub frequency: T,
+    /// Refused samples (see [`crate::fault`]).
+    pub fault: FaultState<T>,
 }
 
 /// The parameter form's telemetry, in the order [`Compensator::telemetry`] reports it.
 /// (`ū` is the law's output, the command before any prefilter, eq. (9).)
-pub const AFC_SIGNALS: [Signal; 8] = [
+pub const AFC_SIGNALS: [Signal; 10] = [
     Signal::new("theta_c", "-", "θ_c"),
     Signal::new("theta_s", "-", "θ_s"),
     Signal::new("adaptation_error", "-", "error adapted on (e_a or y)"),
@@ -220,6 +229,8 @@ pub const AFC_SIGNALS: [Signal; 8] = [
     Signal::new("estimate", "-", "P̂[ū]"),
     Signal::new("u_bar", "-", "law output ū"),
     Signal::new("omega_d", "rad/s", "disturbance frequency ω_d"),
+    FAULT_SIGNALS[0],
+    FAULT_SIGNALS[1],
 ];
 
 impl<T: Float, const N: usize> AfcState<T, N> {
@@ -236,6 +247,7 @@ impl<T: Float, const N: usize> AfcState<T, N> {
             step: T::zero(),
             command: T::zero(),
             frequency: T::zero(),
+            fault: FaultState::new(),
         }
     }
 }
@@ -273,10 +285,12 @@ pub struct LtvState<T, const N: usize> {
     pub last_phase: T,
     /// False until the first sample (which has no phase increment to rotate by).
     pub primed: bool,
+    /// Refused samples (see [`crate::fault`]).
+    pub fault: FaultState<T>,
 }
 
 /// The LTV form's telemetry, in the order [`Compensator::telemetry`] reports it.
-pub const LTV_SIGNALS: [Signal; 9] = [
+pub const LTV_SIGNALS: [Signal; 11] = [
     Signal::new("theta_c", "-", "θ_c = (Rᵀx_c)_1"),
     Signal::new("theta_s", "-", "θ_s = (Rᵀx_c)_2"),
     Signal::new("adaptation_error", "-", "error adapted on (e_a or y)"),
@@ -286,6 +300,8 @@ pub const LTV_SIGNALS: [Signal; 9] = [
     Signal::new("b_2", "-", "B = R w_F, 2"),
     Signal::new("u_bar", "-", "law output ū"),
     Signal::new("omega_d", "rad/s", "disturbance frequency ω_d"),
+    FAULT_SIGNALS[0],
+    FAULT_SIGNALS[1],
 ];
 
 impl<T: Float, const N: usize> LtvState<T, N> {
@@ -304,6 +320,7 @@ impl<T: Float, const N: usize> LtvState<T, N> {
             frequency: T::zero(),
             last_phase: T::zero(),
             primed: false,
+            fault: FaultState::new(),
         }
     }
 
@@ -366,7 +383,97 @@ impl<T: Float, const N: usize> AfcConfig<T, N> {
         if !gh.is_finite() {
             return Err(ConfigError::NotFinite { field: "gain" });
         }
-        Ok(Self { params, gh })
+        Ok(Self {
+            params,
+            gh,
+            plausibility: Plausibility::finite_only(),
+            theta_bound: T::infinity(),
+            leakage: (T::zero(), T::one()),
+        })
+    }
+
+    /// This configuration with the measured output checked by `plausibility` (see
+    /// [`crate::fault`]); by default only a non-finite output is refused.
+    pub fn with_plausibility(self, plausibility: Plausibility<T>) -> Self {
+        Self {
+            plausibility,
+            ..self
+        }
+    }
+
+    /// The plausibility check of the measured output.
+    pub fn plausibility(&self) -> &Plausibility<T> {
+        &self.plausibility
+    }
+
+    /// This configuration with `θ` projected onto the ball `‖θ‖ ≤ bound` after every
+    /// adaptation step (see the module docs). Positive (infinity: none), else a
+    /// [`ConfigError`] on `theta_bound`.
+    pub fn with_theta_bound(self, bound: T) -> Result<Self, ConfigError> {
+        if bound.is_nan() {
+            return Err(ConfigError::NotFinite {
+                field: "theta_bound",
+            });
+        }
+        if bound <= T::zero() {
+            return Err(ConfigError::NotPositive {
+                field: "theta_bound",
+            });
+        }
+        Ok(Self {
+            theta_bound: bound,
+            ..self
+        })
+    }
+
+    /// The bound on `‖θ‖` (∞ unless set).
+    pub fn theta_bound(&self) -> T {
+        self.theta_bound
+    }
+
+    /// This configuration with the leakage (σ-modification) `dθ/dt = … − σ θ`, `σ` in
+    /// 1/s (see the module docs). Finite and not negative, else a [`ConfigError`] on
+    /// `leakage`.
+    pub fn with_leakage(self, sigma: T) -> Result<Self, ConfigError> {
+        let sigma = non_negative("leakage", sigma)?;
+        Ok(Self {
+            leakage: (sigma, (-sigma * self.params.sample_time).exp()),
+            ..self
+        })
+    }
+
+    /// The leakage `σ` (1/s); 0 unless set.
+    pub fn leakage(&self) -> T {
+        self.leakage.0
+    }
+
+    /// Refuses a sample whose output is implausible or whose phase or frequency is not
+    /// finite; `None` if it is acceptable.
+    fn refuse(&self, fault: &FaultState<T>, input: &AfcInput<T>) -> Option<FaultKind> {
+        if !all_finite([input.phase, input.frequency]) {
+            return Some(FaultKind::NotFinite);
+        }
+        self.plausibility
+            .check(fault, input.output, self.params.sample_time)
+    }
+
+    /// The bounded adaptation: the leakage over one sample, then the projection onto
+    /// the ball `‖x‖ ≤ R` (for `θ`, or for `x_c = R(α)θ`, which has the same norm).
+    fn bound(&self, x: [T; 2]) -> [T; 2] {
+        let (sigma, factor) = self.leakage;
+        let x = if sigma > T::zero() {
+            [x[0] * factor, x[1] * factor]
+        } else {
+            x
+        };
+        let r = self.theta_bound;
+        let norm2 = x[0] * x[0] + x[1] * x[1];
+        if norm2 > r * r {
+            let scale = r / norm2.sqrt();
+            [x[0] * scale, x[1] * scale]
+        } else {
+            x
+        }
     }
 
     /// The validated parameters.
@@ -418,6 +525,11 @@ impl<T: Float, const N: usize> Compensator<T> for AfcConfig<T, N> {
     type State = AfcState<T, N>;
 
     fn update(&self, state: &mut AfcState<T, N>, input: AfcInput<T>) -> T {
+        let h = self.params.sample_time;
+        if let Some(kind) = self.refuse(&state.fault, &input) {
+            state.fault.reject(kind, h);
+            return state.command;
+        }
         let AfcInput {
             output,
             phase,
@@ -432,15 +544,19 @@ impl<T: Float, const N: usize> Compensator<T> for AfcConfig<T, N> {
             Algorithm::Gradient => output,
         };
         let kappa = self.step_size(wf[0] * wf[0] + wf[1] * wf[1]);
-        let theta = [th_c - kappa * wf[0] * error, th_s - kappa * wf[1] * error];
+        let theta = self.bound([th_c - kappa * wf[0] * error, th_s - kappa * wf[1] * error]);
         let (sl, cl) = (phase + frequency * self.params.command_lead).sin_cos();
         let u = cl * theta[0] + sl * theta[1];
-        self.advance_filters(
-            &mut state.regressor_states,
-            &mut state.command_state,
-            u,
-            [c, s],
-        );
+        let mut xi = state.regressor_states;
+        let mut xu = state.command_state;
+        self.advance_filters(&mut xi, &mut xu, u, [c, s]);
+        let filters_finite = xi.iter().flatten().chain(&xu).all(|x| x.is_finite());
+        if !(filters_finite && all_finite([theta[0], theta[1], error, u])) {
+            state.fault.reject(FaultKind::Result, h);
+            return state.command;
+        }
+        state.regressor_states = xi;
+        state.command_state = xu;
         state.theta = theta;
         state.filtered_regressor = wf;
         state.estimate = estimate;
@@ -448,6 +564,7 @@ impl<T: Float, const N: usize> Compensator<T> for AfcConfig<T, N> {
         state.step = kappa;
         state.command = u;
         state.frequency = frequency;
+        state.fault.accept(output);
         u
     }
 
@@ -465,6 +582,8 @@ impl<T: Float, const N: usize> Compensator<T> for AfcConfig<T, N> {
             state.estimate,
             state.command,
             state.frequency,
+            state.fault.flag(),
+            state.fault.count_value(),
         ];
         for (signal, value) in AFC_SIGNALS.iter().zip(values) {
             sink(signal, value);
@@ -506,15 +625,20 @@ impl<T: Float, const N: usize> Compensator<T> for LtvConfig<T, N> {
     type State = LtvState<T, N>;
 
     fn update(&self, state: &mut LtvState<T, N>, input: AfcInput<T>) -> T {
+        let this = &self.config;
+        let h = this.params.sample_time;
+        if let Some(kind) = this.refuse(&state.fault, &input) {
+            state.fault.reject(kind, h);
+            return state.command;
+        }
         let AfcInput {
             output,
             phase,
             frequency,
         } = input;
-        let this = &self.config;
         // The internal model over the last interval: x_c ← Φ(t_k, t_{k−1}) x_c.
         // At the first sample, x_c = R(α_0) θ(0) instead.
-        state.x_c = if state.primed {
+        let x_c = if state.primed {
             transition(wrap(phase - state.last_phase), state.x_c)
         } else {
             rotate_r(phase, state.theta0)
@@ -523,7 +647,7 @@ impl<T: Float, const N: usize> Compensator<T> for LtvConfig<T, N> {
         let (wf, estimate) =
             this.filter_outputs(&state.regressor_states, &state.command_state, [c, s]);
         let b = rotate_r(phase, wf);
-        let [x1, x2] = state.x_c;
+        let [x1, x2] = x_c;
         let (input, error) = match this.params.algorithm {
             Algorithm::AugmentedError => {
                 let v = output - estimate;
@@ -532,15 +656,20 @@ impl<T: Float, const N: usize> Compensator<T> for LtvConfig<T, N> {
             Algorithm::Gradient => (output, output),
         };
         let kappa = this.step_size(b[0] * b[0] + b[1] * b[1]);
-        state.x_c = [x1 - kappa * b[0] * error, x2 - kappa * b[1] * error];
+        let x_c = this.bound([x1 - kappa * b[0] * error, x2 - kappa * b[1] * error]);
         // u = [0 1] Φ(ω ℓ) x_c: the internal model's output a lead ahead.
-        let u = transition(frequency * this.params.command_lead, state.x_c)[1];
-        this.advance_filters(
-            &mut state.regressor_states,
-            &mut state.command_state,
-            u,
-            [c, s],
-        );
+        let u = transition(frequency * this.params.command_lead, x_c)[1];
+        let mut xi = state.regressor_states;
+        let mut xu = state.command_state;
+        this.advance_filters(&mut xi, &mut xu, u, [c, s]);
+        let filters_finite = xi.iter().flatten().chain(&xu).all(|x| x.is_finite());
+        if !(filters_finite && all_finite([x_c[0], x_c[1], error, u])) {
+            state.fault.reject(FaultKind::Result, h);
+            return state.command;
+        }
+        state.x_c = x_c;
+        state.regressor_states = xi;
+        state.command_state = xu;
         state.b = b;
         state.input = input;
         state.error = error;
@@ -548,6 +677,7 @@ impl<T: Float, const N: usize> Compensator<T> for LtvConfig<T, N> {
         state.frequency = frequency;
         state.last_phase = phase;
         state.primed = true;
+        state.fault.accept(output);
         u
     }
 
@@ -567,6 +697,8 @@ impl<T: Float, const N: usize> Compensator<T> for LtvConfig<T, N> {
             state.b[1],
             state.command,
             state.frequency,
+            state.fault.flag(),
+            state.fault.count_value(),
         ];
         for (signal, value) in LTV_SIGNALS.iter().zip(values) {
             sink(signal, value);
@@ -1010,6 +1142,8 @@ mod tests {
             s.estimate,
             u,
             20.0,
+            0.0,
+            0.0,
         ];
         assert_eq!(got.len(), AFC_SIGNALS.len());
         for ((signal, v), (declared, w)) in got.iter().zip(AFC_SIGNALS.iter().zip(want)) {

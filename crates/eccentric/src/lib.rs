@@ -154,6 +154,245 @@ impl ConfigError {
 #[cfg(test)]
 pub(crate) mod testing {
     use crate::{Compensator, Float, Measurement, Setpoint, Split, VelocityInput};
+    use proptest::prelude::*;
+
+    /// How one sample of a measured signal is corrupted in the fault-injection tests.
+    #[derive(Debug, Clone, Copy, PartialEq)]
+    pub(crate) enum Corruption {
+        /// NaN.
+        Nan,
+        /// `+∞` or `−∞`.
+        Infinite(bool),
+        /// A huge value, `±10³⁰`.
+        Huge(bool),
+        /// The true value plus an encoder glitch.
+        Glitch(f64),
+        /// A dropout that reads 0.
+        Zero,
+        /// A dropout that repeats the value of the sample before the fault.
+        Stale,
+        /// A saturated sensor: the value pinned at `±rail`, with the sign of the truth.
+        Saturated(f64),
+        /// Any value at all (NaN and infinities included).
+        Value(f64),
+    }
+
+    impl Corruption {
+        /// The corrupted reading of `x`; `before` is the value before the fault.
+        pub(crate) fn apply(self, x: f64, before: f64) -> f64 {
+            match self {
+                Corruption::Nan => f64::NAN,
+                Corruption::Infinite(up) => {
+                    if up {
+                        f64::INFINITY
+                    } else {
+                        f64::NEG_INFINITY
+                    }
+                }
+                Corruption::Huge(up) => {
+                    if up {
+                        1e30
+                    } else {
+                        -1e30
+                    }
+                }
+                Corruption::Glitch(d) => x + d,
+                Corruption::Zero => 0.0,
+                Corruption::Stale => before,
+                Corruption::Saturated(rail) => {
+                    if x < 0.0 {
+                        -rail
+                    } else {
+                        rail
+                    }
+                }
+                Corruption::Value(v) => v,
+            }
+        }
+    }
+
+    /// Any reading at all: the kinds of fault, and arbitrary values (any `f64`, NaN and
+    /// infinities included).
+    pub(crate) fn anything() -> impl Strategy<Value = Corruption> {
+        prop_oneof![
+            Just(Corruption::Nan),
+            any::<bool>().prop_map(Corruption::Infinite),
+            any::<bool>().prop_map(Corruption::Huge),
+            (-1e6f64..1e6).prop_map(Corruption::Glitch),
+            Just(Corruption::Zero),
+            Just(Corruption::Stale),
+            (0.0f64..1e3).prop_map(Corruption::Saturated),
+            any::<f64>().prop_map(Corruption::Value),
+        ]
+    }
+
+    /// The faults a plausibility check with the rate bound `allowed` per burst (the rate
+    /// times the longest burst) and the range `±range` can tell from the truth — NaN,
+    /// ±∞, ±10³⁰, glitches larger than `allowed`, a sensor pinned at a rail beyond the
+    /// range — and the plausible errors it cannot, which must do no lasting harm: a
+    /// dropout repeating the last value, glitches below `small`.
+    pub(crate) fn recoverable(
+        allowed: f64,
+        range: f64,
+        small: f64,
+    ) -> impl Strategy<Value = Corruption> {
+        let big = (allowed..1e4, any::<bool>())
+            .prop_map(|(d, up)| Corruption::Glitch(if up { d } else { -d }));
+        prop_oneof![
+            Just(Corruption::Nan),
+            any::<bool>().prop_map(Corruption::Infinite),
+            any::<bool>().prop_map(Corruption::Huge),
+            big,
+            (-small..small).prop_map(Corruption::Glitch),
+            Just(Corruption::Stale),
+            (1.01 * range..10.0 * range).prop_map(Corruption::Saturated),
+        ]
+    }
+
+    /// A burst of faults: its first sample in `first`, one corruption per sample.
+    pub(crate) fn burst<S: Strategy<Value = Corruption>>(
+        first: core::ops::Range<usize>,
+        max_len: usize,
+        kinds: S,
+    ) -> impl Strategy<Value = (usize, std::vec::Vec<Corruption>)> {
+        (first, proptest::collection::vec(kinds, 1..max_len))
+    }
+
+    /// What a fault-injection run measured (see [`fault_recovery`]).
+    #[derive(Debug, Clone, Copy)]
+    pub(crate) struct Recovery {
+        /// Whether every command of the faulty run was finite.
+        pub finite: bool,
+        /// The largest `|u|` of the faulty run.
+        pub max_abs: f64,
+        /// Samples from the end of the faults until the faulty run's command stays
+        /// within 1 % of the fault-free run's (`usize::MAX` if it never does).
+        pub recovery: usize,
+    }
+
+    /// Runs a compensator twice in the same closed loop, once fault-free and once with
+    /// the measurements of samples `first..first + faults.len()` corrupted, and measures
+    /// the recovery.
+    ///
+    /// The metric: with `u_c(k)` the fault-free command and `u_f(k)` the faulty one, and
+    /// `scale = max_{k ≥ end} |u_c(k)|` over the samples after the faults (`end`), the
+    /// faulty run has recovered at sample `k*` if `|u_f(k) − u_c(k)| ≤ 0.01 · scale` for
+    /// every `k ≥ k*` to the end of the run; [`Recovery::recovery`] is `k* − end`.
+    ///
+    /// `plant` starts in its initial state; `read(plant, k)` is the clean input of sample
+    /// `k`, `corrupt(input, c, before)` applies a corruption (`before` is the clean input
+    /// of the sample before the faults), `advance(plant, u)` holds `u` over one sample.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn fault_recovery<T, C, P>(
+        config: &C,
+        state: C::State,
+        plant: P,
+        read: impl Fn(&P, usize) -> C::Input,
+        corrupt: impl Fn(C::Input, Corruption, C::Input) -> C::Input,
+        advance: impl Fn(&mut P, T),
+        n: usize,
+        first: usize,
+        faults: &[Corruption],
+    ) -> Recovery
+    where
+        T: Float,
+        C: Compensator<T>,
+        C::State: Clone,
+        P: Clone,
+    {
+        let run = |faulty: bool| {
+            let mut s = state.clone();
+            let mut p = plant.clone();
+            let mut before = read(&p, 0);
+            let mut out = std::vec::Vec::with_capacity(n);
+            for k in 0..n {
+                let clean = read(&p, k);
+                if k + 1 == first {
+                    before = clean;
+                }
+                let input = match k.checked_sub(first).and_then(|i| faults.get(i)) {
+                    Some(&c) if faulty => corrupt(clean, c, before),
+                    _ => clean,
+                };
+                let u = config.update(&mut s, input);
+                out.push(u.as_f64());
+                advance(&mut p, u);
+            }
+            out
+        };
+        let clean = run(false);
+        let faulty = run(true);
+        let end = (first + faults.len()).min(n);
+        let scale = clean[end..].iter().fold(0.0f64, |m, u| m.max(u.abs()));
+        let mut recovery = 0;
+        for k in (end..n).rev() {
+            if !((faulty[k] - clean[k]).abs() <= 0.01 * scale) {
+                recovery = if k + 1 == n { usize::MAX } else { k + 1 - end };
+                break;
+            }
+        }
+        Recovery {
+            finite: faulty.iter().all(|u| u.is_finite()),
+            max_abs: faulty.iter().fold(0.0f64, |m, u| m.max(u.abs())),
+            recovery,
+        }
+    }
+
+    /// The rigid plant `J dv/dt = u + 0.1 cos(0.2 x)` of the AEC paper (J = 0.0022),
+    /// integrated by 10 Euler substeps a 1 ms sample, tracking `v_d = 20 cos(1.5 t)`.
+    #[derive(Debug, Clone, Copy)]
+    pub(crate) struct RigidPlant {
+        /// Angle (rad).
+        pub x: f64,
+        /// Velocity (rad/s).
+        pub v: f64,
+    }
+
+    impl RigidPlant {
+        /// At rest at the reference's initial speed.
+        pub(crate) fn new() -> Self {
+            Self { x: 0.0, v: 20.0 }
+        }
+
+        /// The velocity-loop input of sample `k`: reference and measurement.
+        pub(crate) fn input<T: Float>(&self, k: usize) -> VelocityInput<T> {
+            let t = k as f64 * 1e-3;
+            VelocityInput::new(
+                Setpoint {
+                    velocity: T::of(20.0 * (1.5 * t).cos()),
+                    acceleration: T::of(-30.0 * (1.5 * t).sin()),
+                },
+                Measurement {
+                    position: T::of(self.x),
+                    velocity: T::of(self.v),
+                },
+            )
+        }
+
+        /// Holds `u` for one sample.
+        pub(crate) fn advance<T: Float>(&mut self, u: T) {
+            let (j, h) = (0.0022, 1e-3 / 10.0);
+            for _ in 0..10 {
+                let a = (u.as_f64() + 0.1 * (0.2 * self.x).cos()) / j;
+                self.x += self.v * h;
+                self.v += a * h;
+            }
+        }
+    }
+
+    /// A velocity-loop input with its measured velocity corrupted by `c`.
+    pub(crate) fn corrupt_velocity<T: Float>(
+        input: VelocityInput<T>,
+        c: Corruption,
+        before: VelocityInput<T>,
+    ) -> VelocityInput<T> {
+        let mut out = input;
+        out.measurement.velocity = T::of(c.apply(
+            input.measurement.velocity.as_f64(),
+            before.measurement.velocity.as_f64(),
+        ));
+        out
+    }
 
     /// Runs the same velocity-loop compensator in `f64` (`reference`) and in `T`
     /// (`candidate`) over `n` samples of 1 ms, with `(v_d, dv_d/dt, v) = input(t)`, and

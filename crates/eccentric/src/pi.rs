@@ -119,6 +119,11 @@ impl<T: Float> PiConfig<T> {
         })
     }
 
+    /// The validated parameters.
+    pub fn params(&self) -> &PiParams<T> {
+        &self.params
+    }
+
     /// This configuration with the measured velocity checked by `plausibility` (range in
     /// rad/s, rate in rad/s²; see [`crate::fault`]).
     pub fn with_plausibility(self, plausibility: Plausibility<T>) -> Self {

@@ -137,14 +137,26 @@
 //! [`RepetitiveState::guard_count`]. As `ω → 0+` the factor `e^{AΔθ/ω} → 0` and the
 //! command tends to `ũ_i/β g` (for eq. (22): `u → ũ`), so the guard is continuous. A
 //! non-finite measurement, reference or result never enters the delay lines: the previous
-//! command is held and [`RepetitiveState::faults`] counts it. The command is therefore
-//! always finite. `output_limit` clamps it (the memory is not protected against windup
-//! while clamped; the paper has no limit).
+//! command is held and [`RepetitiveState::fault`] counts it ([`crate::fault`], shared by
+//! every compensator). The command is therefore always finite. `output_limit` clamps it
+//! (the memory is not protected against windup while clamped; the paper has no limit).
+//!
+//! With a plausibility check ([`RepetitiveConfig::with_plausibility`]: the plausible
+//! speed range, and the largest acceleration times the predicted interval `τ` of the last
+//! sample as the largest jump), an implausible speed is refused the same way; and the
+//! repetitive memory `m` (a speed: the target `ũ` plus the `K2` correction) is projected
+//! onto that range at each sample. Without it, a single sample of `−10³⁰` rad/s enters the
+//! speed line and, one period later, the memory, where the pure delay `m_i = m_{i−L} + …`
+//! keeps it for good; with the range it is refused, and whatever is accepted cannot wind
+//! the memory beyond the range. The projection changes nothing on the linearised loop
+//! while `m` stays inside it (every shipped scenario), so the sensitivity
+//! `(1 − λ^L)(1 − λK2)` of the analysis is unchanged there.
 //!
 //! A simulator or drive that samples by angle must also notice when no sample comes
 //! (the shaft stalled or reversed): that is outside this type, which only sees samples.
 
 use crate::compensator::{Compensator, Signal, Split, Trigger, VelocityInput};
+use crate::fault::{FAULT_SIGNALS, FaultKind, FaultState, Plausibility};
 use crate::validate::{finite, positive};
 use crate::{ConfigError, Float, Measurement, Setpoint};
 use core::marker::PhantomData;
@@ -243,6 +255,8 @@ pub struct RepetitiveConfig<T, C, S = C> {
     beta: T,
     /// `(τ0, e^{Aτ0}, g(τ0))` of the linear design.
     frozen: Option<(T, T, T)>,
+    /// The check of the measured speed (range in rad/s, rate in rad/s²).
+    plausibility: Plausibility<T>,
     storage: PhantomData<fn() -> S>,
 }
 
@@ -290,8 +304,8 @@ pub struct RepetitiveState<T, S> {
     pub guarded: bool,
     /// Samples at which the A3 guard acted (saturating).
     pub guard_count: u32,
-    /// Samples refused because an input or result was not finite (saturating).
-    pub faults: u32,
+    /// Refused samples: an input or result not finite, or an implausible speed.
+    pub fault: FaultState<T>,
     /// Samples processed (saturating).
     pub samples: u32,
 }
@@ -440,8 +454,23 @@ impl<T: Float, C: AsRef<[T]>, S> RepetitiveConfig<T, C, S> {
             params,
             beta,
             frozen,
+            plausibility: Plausibility::finite_only(),
             storage: PhantomData,
         })
+    }
+
+    /// This configuration with the measured speed checked by `plausibility` and the
+    /// repetitive memory projected onto its range (see the module docs).
+    pub fn with_plausibility(self, plausibility: Plausibility<T>) -> Self {
+        Self {
+            plausibility,
+            ..self
+        }
+    }
+
+    /// The plausibility check of the measured speed.
+    pub fn plausibility(&self) -> &Plausibility<T> {
+        &self.plausibility
     }
 
     /// The validated parameters.
@@ -534,8 +563,15 @@ impl<T: Float, C: AsRef<[T]>, S> RepetitiveConfig<T, C, S> {
         state.samples = state.samples.saturating_add(1);
         let r = setpoint.velocity;
         let w = measurement.velocity;
-        if !(r.is_finite() && w.is_finite()) {
-            state.faults = state.faults.saturating_add(1);
+        // The time since the last sample is only predicted: τ of the last sample.
+        let dt = state.interval;
+        let refused = if r.is_finite() {
+            self.plausibility.check(&state.fault, w, dt)
+        } else {
+            Some(FaultKind::NotFinite)
+        };
+        if let Some(kind) = refused {
+            state.fault.reject(kind, dt);
             return state.u;
         }
         let lens = self.lens();
@@ -571,6 +607,13 @@ impl<T: Float, C: AsRef<[T]>, S> RepetitiveConfig<T, C, S> {
         let m_old = at(0, 0);
         let w_old = at(1, lw - 1);
         let memory = m_old + k1r - w_old;
+        // Projection onto the plausible speed range (a no-op without one).
+        let range = self.plausibility.params();
+        let memory = if memory < range.min || memory > range.max {
+            memory.max(range.min).min(range.max)
+        } else {
+            memory
+        };
         // ũ_i = m_i − Σ c_k d̂_{i−k}.
         let d_back = |k: usize| if k == 0 { d_hat } else { at(3, k) };
         let mut k2d = T::zero();
@@ -582,7 +625,7 @@ impl<T: Float, C: AsRef<[T]>, S> RepetitiveConfig<T, C, S> {
         let limit = self.params.output_limit;
         let u = inner.u.max(-limit).min(limit);
         if !(memory.is_finite() && u_tilde.is_finite() && u.is_finite()) {
-            state.faults = state.faults.saturating_add(1);
+            state.fault.reject(FaultKind::Result, dt);
             return state.u;
         }
         // Commit.
@@ -607,6 +650,7 @@ impl<T: Float, C: AsRef<[T]>, S> RepetitiveConfig<T, C, S> {
         if inner.guarded {
             state.guard_count = state.guard_count.saturating_add(1);
         }
+        state.fault.accept(w);
         u
     }
 }
@@ -637,7 +681,7 @@ impl<T: Float, S: AsRef<[T]> + AsMut<[T]>> RepetitiveState<T, S> {
             phi: T::zero(),
             guarded: false,
             guard_count: 0,
-            faults: 0,
+            fault: FaultState::new(),
             samples: 0,
         })
     }
@@ -658,13 +702,15 @@ pub type Repetitive<T, C, S> = Split<RepetitiveConfig<T, C, S>, RepetitiveState<
 
 /// The repetitive compensator's telemetry, in the order [`Compensator::telemetry`]
 /// reports it.
-pub const REPETITIVE_SIGNALS: [Signal; 6] = [
+pub const REPETITIVE_SIGNALS: [Signal; 8] = [
     Signal::new("u_tilde", "rad/s", "outer-loop command ũ"),
     Signal::new("memory", "rad/s", "repetitive memory m"),
     Signal::new("d_hat", "rad/s", "prediction error d̂ = ω − ũ(prev)"),
     Signal::new("interval", "s", "predicted interval τ"),
     Signal::new("phi", "-", "factor e^(Aτ)"),
     Signal::new("guarded", "-", "A3 guard active"),
+    FAULT_SIGNALS[0],
+    FAULT_SIGNALS[1],
 ];
 
 /// The repetitive compensator as a velocity-loop compensator triggered by angle
@@ -695,6 +741,8 @@ impl<T: Float, C: AsRef<[T]>, S: AsRef<[T]> + AsMut<[T]>> Compensator<T>
             state.interval,
             state.phi,
             guarded,
+            state.fault.flag(),
+            state.fault.count_value(),
         ];
         for (signal, value) in REPETITIVE_SIGNALS.iter().zip(values) {
             sink(signal, value);
@@ -1149,7 +1197,7 @@ mod tests {
         let u2 = c.update(&mut s, VelocityInput::new(sp, m(f64::NAN)));
         assert_eq!(u1, u2);
         assert_eq!(s.buffer, before.buffer);
-        assert_eq!(s.faults, 1);
+        assert_eq!(s.fault.count, 1);
         assert_eq!(s.heads, before.heads);
     }
 
