@@ -936,7 +936,6 @@ impl<T: Float> Compensator<T> for AecConfig<T> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::fault::PlausibilityParams;
     use proptest::prelude::*;
 
     fn config<T: Float>() -> AecConfig<T> {
@@ -1359,21 +1358,7 @@ mod tests {
         let gap = reversal_gap::<f32>();
         assert!(gap < 1e-3, "f32 command deviates by {gap} N m");
     }
-    /// The configuration of the robustness tests: a plausible speed range of ±100 rad/s,
-    /// at most 300 rad/s² (the plant's largest acceleration is about 120 rad/s²), and θ̂
-    /// projected onto [0, 1] (θ = ω² ≥ 0; 1 is five cycles of disturbance per radian).
-    fn robust<T: Float>() -> AecConfig<T> {
-        let check = Plausibility::new(PlausibilityParams {
-            min: T::of(-100.0),
-            max: T::of(100.0),
-            max_rate: T::of(300.0),
-        })
-        .unwrap();
-        config::<T>()
-            .with_plausibility(check)
-            .with_theta_range(T::zero(), T::one())
-            .unwrap()
-    }
+    use crate::testing::robust_aec as robust;
 
     /// Closed loop on the rigid plant from converged estimates (θ̂ = ω², ẑ1 = d(0)),
     /// with the faults of `faults` from sample `first` on.

@@ -801,6 +801,7 @@ mod tests {
     /// A discrete plant that agrees with the models: `y_k = G[u]_k − F[w]_kᵀθ*`, with
     /// `G` the command model driven by the held command and `F` the regressor model
     /// driven by the regressor (the disturbance `wᵀθ*` enters like `−u`, as in (6)).
+    #[derive(Clone)]
     struct ExactPlant<T: Float> {
         g: StateSpaceFilter<T, 2>,
         f: StateSpaceFilter<T, 2>,
@@ -1162,5 +1163,186 @@ mod tests {
         assert_eq!(names, declared);
         assert_eq!(values[7], ub);
         assert_eq!(values[8], 20.0);
+    }
+
+    /// The AFC of the robustness tests: the output's plausible range ±100 with at most
+    /// 5000 per second (the exact plant's output moves by at most about 1.2 a sample), and
+    /// `‖θ‖ ≤ 10` (the disturbance here has `‖θ*‖ = 0.85`).
+    fn robust<T: Float>(alg: Algorithm) -> AfcConfig<T, 2> {
+        let check = crate::fault::Plausibility::new(crate::fault::PlausibilityParams {
+            min: T::of(-100.0),
+            max: T::of(100.0),
+            max_rate: T::of(5000.0),
+        })
+        .unwrap();
+        config::<T>(100.0, alg)
+            .with_plausibility(check)
+            .with_theta_bound(T::of(10.0))
+            .unwrap()
+    }
+
+    /// The closed loop on the exact plant, `θ* = (0.8, −0.3)` at 20 rad/s, from θ = θ*,
+    /// with the outputs of samples `first…` corrupted, for either form.
+    fn recovery<T: Float, C>(
+        c: &C,
+        state: C::State,
+        first: usize,
+        faults: &[crate::testing::Corruption],
+    ) -> crate::testing::Recovery
+    where
+        C: Compensator<T, Input = AfcInput<T>>,
+        C::State: Clone,
+    {
+        #[derive(Clone)]
+        struct Loop<T: Float>(ExactPlant<T>, usize);
+        let alpha = |k: usize| 20.0 * k as f64 * H;
+        crate::testing::fault_recovery(
+            c,
+            state,
+            Loop(ExactPlant::<T>::new([0.8, -0.3]), 0),
+            |p: &Loop<T>, k| {
+                AfcInput::new(p.0.output(alpha(k)), T::of(wrap(alpha(k))), T::of(20.0))
+            },
+            |input, corruption, before| AfcInput {
+                output: T::of(corruption.apply(input.output.as_f64(), before.output.as_f64())),
+                ..input
+            },
+            |p, u| {
+                p.0.advance(alpha(p.1), u);
+                p.1 += 1;
+            },
+            4000,
+            first,
+            faults,
+        )
+    }
+
+    fn both_forms<T: Float>(
+        c: AfcConfig<T, 2>,
+        first: usize,
+        faults: &[crate::testing::Corruption],
+    ) -> [crate::testing::Recovery; 2] {
+        let theta = [T::of(0.8), T::of(-0.3)];
+        [
+            recovery(&c, AfcState::new(theta), first, faults),
+            recovery(&LtvConfig::new(c), LtvState::new(theta), first, faults),
+        ]
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(12))]
+        /// Any output at all, both forms, f32 and f64, default and robust: every command
+        /// is finite.
+        #[test]
+        fn every_command_is_finite_whatever_the_output(
+            (first, faults) in crate::testing::burst(500..1500, 80, crate::testing::anything()),
+        ) {
+            let alg = Algorithm::AugmentedError;
+            for r in both_forms(config::<f64>(100.0, alg), first, &faults)
+                .into_iter()
+                .chain(both_forms(config::<f32>(100.0, alg), first, &faults))
+                .chain(both_forms(robust::<f64>(alg), first, &faults))
+                .chain(both_forms(robust::<f32>(alg), first, &faults))
+            {
+                prop_assert!(r.finite, "{r:?}");
+            }
+        }
+
+        /// Faults the check tells and errors it cannot: both forms, f32 and f64, back
+        /// within 1 % of the fault-free command within 0.5 s.
+        #[test]
+        fn recovers_from_any_fault_burst(
+            (first, faults) in crate::testing::burst(
+                1000..2000, 20, crate::testing::recoverable(150.0, 100.0, 0.01)),
+        ) {
+            let alg = Algorithm::AugmentedError;
+            for r in both_forms(robust::<f64>(alg), first, &faults)
+                .into_iter()
+                .chain(both_forms(robust::<f32>(alg), first, &faults))
+            {
+                prop_assert!(r.finite && r.recovery <= 500, "{r:?}");
+            }
+        }
+    }
+
+    /// Issue 11: after one output of 10³⁰ the parameters stayed near 2.8e28 for good.
+    /// Refused by a range; accepted but projected onto the ball, or leaked, θ returns.
+    #[test]
+    fn a_huge_output_no_longer_ruins_theta() {
+        let run = |c: &AfcConfig<f64, 2>| {
+            let mut plant = ExactPlant::<f64>::new([0.8, -0.3]);
+            let mut s = AfcState::<f64, 2>::new([0.8, -0.3]);
+            let mut peak: f64 = 0.0;
+            for k in 0..20_000 {
+                let a = 20.0 * k as f64 * H;
+                let y = if k == 1000 { 1e30 } else { plant.output(a) };
+                let u = c.update(&mut s, AfcInput::new(y, a, 20.0));
+                plant.advance(a, u);
+                peak = peak.max(s.theta[0].hypot(s.theta[1]));
+            }
+            ((s.theta[0] - 0.8).hypot(s.theta[1] + 0.3), peak)
+        };
+        let alg = Algorithm::AugmentedError;
+        let (err, peak) = run(&config(100.0, alg));
+        assert!(err > 1e20 && peak > 1e20, "unprotected: {err}");
+        let (err, _) = run(&robust(alg));
+        assert!(err < 1e-6, "refused: {err}");
+        let bounded = config(100.0, alg).with_theta_bound(10.0).unwrap();
+        let (err, peak) = run(&bounded);
+        // Back at the rate of the law (Lemma 1 holds through the projection).
+        assert!(
+            err < 1e-2 && peak <= 10.0 + 1e-12,
+            "projected: {err} {peak}"
+        );
+        // Leakage alone decays θ like e^{−σt}: from 2.8e28 that takes ln(2.8e28)/σ = 13 s
+        // at σ = 5 1/s, and leaves the bias of the leakage (a shrunk θ*).
+        let leaky = config(100.0, alg).with_leakage(5.0).unwrap();
+        let (err, _) = run(&leaky);
+        assert!(err < 0.5, "leakage: {err}");
+    }
+
+    /// Leakage trades the exactness of Lemma 1 for boundedness: at a constant frequency
+    /// the parameters settle at θ* shrunk by about ρ/(ρ + σ), ρ the averaged rate
+    /// g|P̂(jω)|²/2 of the law.
+    #[test]
+    fn leakage_shrinks_the_parameters_as_averaging_predicts() {
+        let (omega, gain, sigma) = (15.0, 0.2, 0.5);
+        let c = config::<f64>(gain, Algorithm::AugmentedError)
+            .with_leakage(sigma)
+            .unwrap();
+        let mut plant = ExactPlant::<f64>::new([1.0, 0.0]);
+        let mut s = AfcState::<f64, 2>::default();
+        let mut mean = [0.0; 2];
+        let n = 40_000;
+        for k in 0..n {
+            let a = omega * k as f64 * H;
+            let y = plant.output(a);
+            let u = c.update(&mut s, AfcInput::new(y, a, omega));
+            plant.advance(a, u);
+            if k >= n / 2 {
+                mean[0] += s.theta[0] / (n / 2) as f64;
+                mean[1] += s.theta[1] / (n / 2) as f64;
+            }
+        }
+        let mag2 = 400.0f64.powi(2) / ((400.0 - omega * omega).powi(2) + (4.0 * omega).powi(2));
+        let rho = gain * mag2 / 2.0;
+        let shrink = mean[0].hypot(mean[1]);
+        assert!(
+            (shrink - rho / (rho + sigma)).abs() < 0.05,
+            "|θ| = {shrink}, predicted {}",
+            rho / (rho + sigma)
+        );
+    }
+
+    #[test]
+    fn refuses_bad_bounds() {
+        let c = config::<f64>(100.0, Algorithm::AugmentedError);
+        assert_eq!(c.with_theta_bound(0.0).unwrap_err().field(), "theta_bound");
+        assert_eq!(
+            c.with_theta_bound(f64::NAN).unwrap_err().field(),
+            "theta_bound"
+        );
+        assert_eq!(c.with_leakage(-1.0).unwrap_err().field(), "leakage");
+        assert!(c.with_theta_bound(f64::INFINITY).is_ok());
     }
 }

@@ -581,4 +581,41 @@ mod tests {
         assert!(prefiltered_gap::<f64>() < 1e-12);
         assert!(prefiltered_gap::<f32>() < 1e-4);
     }
+
+    /// A compensator that does not protect itself: its command is its input's velocity.
+    struct Raw;
+    impl Compensator<f64> for Raw {
+        type Input = f64;
+        type State = ();
+        fn update(&self, _: &mut (), input: f64) -> f64 {
+            input
+        }
+        fn trigger(&self) -> Trigger<f64> {
+            Trigger::Period(1e-3)
+        }
+        fn telemetry(&self, _: &(), _: &mut dyn FnMut(&Signal, f64)) {}
+    }
+
+    /// The composition refuses a non-finite inner command: the filtered command is held,
+    /// the filter state untouched, and the next finite command is filtered as if the
+    /// refused ones had not come.
+    #[test]
+    fn prefiltered_refuses_a_non_finite_inner_command() {
+        let f = first_order::<f64>(0.5, 1.0);
+        let c = Prefiltered::new(Raw, f);
+        let mut s = PrefilteredState::new(());
+        let mut alone = [0.0];
+        let mut want = 0.0;
+        for (k, x) in [1.0, 2.0, f64::NAN, f64::INFINITY, 3.0, 1e308, -1e308, 4.0]
+            .into_iter()
+            .enumerate()
+        {
+            let y = c.update(&mut s, x);
+            if x.is_finite() {
+                want = f.step(&mut alone, x);
+            }
+            assert_eq!(y, want, "sample {k}");
+        }
+        assert_eq!(s.fault.count, 2);
+    }
 }

@@ -937,4 +937,88 @@ mod tests {
         let e = FrictionCompensated::new(config, feedforward::<f64>(false)).unwrap_err();
         assert_eq!(e.field(), "sample_time");
     }
+
+    /// The feedforward alone (it reads only the reference) and added to the robust AEC:
+    /// with any corruption of the reference or of the measured velocity, every command is
+    /// finite, and the composition recovers from the faults its parts can tell.
+    fn composed_recovery<T: Float>(
+        first: usize,
+        faults: &[crate::testing::Corruption],
+        corrupt_reference: bool,
+    ) -> crate::testing::Recovery {
+        use crate::aec::AecState;
+        use crate::testing::{RigidPlant, corrupt_velocity, fault_recovery, robust_aec};
+        let c = FrictionCompensated::new(robust_aec::<T>(), feedforward::<T>(false)).unwrap();
+        let mut inner = AecState::with_estimates(T::of(0.04), T::of(0.1), T::zero());
+        inner.mode = Mode::Compensator;
+        fault_recovery(
+            &c,
+            FrictionCompensatedState::new(inner),
+            RigidPlant::new(),
+            |p, k| p.input(k),
+            |input: VelocityInput<T>, c, before: VelocityInput<T>| {
+                if corrupt_reference {
+                    let mut out = input;
+                    out.setpoint.velocity = T::of(c.apply(
+                        input.setpoint.velocity.as_f64(),
+                        before.setpoint.velocity.as_f64(),
+                    ));
+                    out
+                } else {
+                    corrupt_velocity(input, c, before)
+                }
+            },
+            // The plant's friction: the steady sliding friction F̂ predicts (Coulomb and
+            // viscous, Table I), so that the feedforward cancels it.
+            |p, u| {
+                let friction = 0.38 * p.v.signum() + 0.011 * p.v;
+                p.advance(T::of(u.as_f64() - friction))
+            },
+            3000,
+            first,
+            faults,
+        )
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(12))]
+        #[test]
+        fn composition_commands_are_always_finite(
+            (first, faults) in crate::testing::burst(500..1500, 80, crate::testing::anything()),
+            reference in any::<bool>(),
+        ) {
+            prop_assert!(composed_recovery::<f64>(first, &faults, reference).finite);
+            prop_assert!(composed_recovery::<f32>(first, &faults, reference).finite);
+        }
+
+        #[test]
+        fn composition_recovers_from_refused_measurements(
+            (first, faults) in crate::testing::burst(
+                1500..2000, 20, crate::testing::recoverable(6.3, 100.0, 0.25)),
+        ) {
+            for r in [
+                composed_recovery::<f64>(first, &faults, false),
+                composed_recovery::<f32>(first, &faults, false),
+            ] {
+                prop_assert!(r.finite && r.recovery <= 500, "{r:?}");
+            }
+        }
+    }
+
+    /// A non-finite reference is refused: `F̂` and `η̂` are held, and the feedforward
+    /// resumes at the next finite reference.
+    #[test]
+    fn a_non_finite_reference_holds_the_feedforward() {
+        let c = feedforward::<f64>(true);
+        let mut s = FrictionFeedforwardState::new();
+        let f1 = c.update(&mut s, at(10.0));
+        let eta = s.eta_hat;
+        for bad in [f64::NAN, f64::INFINITY] {
+            assert_eq!(c.update(&mut s, at(bad)), f1);
+            assert_eq!(s.eta_hat, eta);
+        }
+        assert_eq!(s.fault.count, 2);
+        assert!(c.update(&mut s, at(10.0)).is_finite());
+        assert!(!s.fault.active);
+    }
 }

@@ -380,6 +380,29 @@ pub(crate) mod testing {
         }
     }
 
+    /// The AEC of the robustness tests: the paper's simulation values, a plausible speed
+    /// range of ±100 rad/s, at most 300 rad/s² (the rigid plant's largest acceleration is
+    /// about 120 rad/s²), and θ̂ projected onto [0, 1] (θ = ω² ≥ 0; 1 is one radian of
+    /// disturbance phase per radian of shaft).
+    pub(crate) fn robust_aec<T: Float>() -> crate::aec::AecConfig<T> {
+        use crate::aec::{AecConfig, AecParams};
+        AecConfig::new(AecParams::paper_simulation())
+            .unwrap()
+            .with_plausibility(robust_speed_check())
+            .with_theta_range(T::zero(), T::one())
+            .unwrap()
+    }
+
+    /// The speed check of the robustness tests: ±100 rad/s, 300 rad/s².
+    pub(crate) fn robust_speed_check<T: Float>() -> crate::fault::Plausibility<T> {
+        crate::fault::Plausibility::new(crate::fault::PlausibilityParams {
+            min: T::of(-100.0),
+            max: T::of(100.0),
+            max_rate: T::of(300.0),
+        })
+        .unwrap()
+    }
+
     /// A velocity-loop input with its measured velocity corrupted by `c`.
     pub(crate) fn corrupt_velocity<T: Float>(
         input: VelocityInput<T>,

@@ -361,4 +361,93 @@ mod tests {
             }
         }
     }
+
+    fn limited<T: Float>(limit: f64, checked: bool) -> PiConfig<T> {
+        let mut p = params::<T>();
+        p.output_limit = T::of(limit);
+        let c = PiConfig::new(p).unwrap();
+        if checked {
+            c.with_plausibility(crate::testing::robust_speed_check())
+        } else {
+            c
+        }
+    }
+
+    fn recovery<T: Float>(
+        c: &PiConfig<T>,
+        first: usize,
+        faults: &[crate::testing::Corruption],
+    ) -> crate::testing::Recovery {
+        use crate::testing::{RigidPlant, corrupt_velocity, fault_recovery};
+        fault_recovery(
+            c,
+            PiState::default(),
+            RigidPlant::new(),
+            |p, k| p.input(k),
+            corrupt_velocity,
+            |p, u| p.advance(u),
+            3000,
+            first,
+            faults,
+        )
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(24))]
+        /// Any input, f32 and f64, with and without a limit and a check: every command is
+        /// finite and within the limit (issue 11: NaN used to command the full negative
+        /// limit for good, and ∞ without a limit ∞ for good).
+        #[test]
+        fn every_command_is_finite_and_within_the_limit(
+            (first, faults) in crate::testing::burst(500..1500, 80, crate::testing::anything()),
+        ) {
+            for (limit, checked) in [(f64::INFINITY, false), (0.3, false), (0.3, true)] {
+                for r in [
+                    recovery(&limited::<f64>(limit, checked), first, &faults),
+                    recovery(&limited::<f32>(limit, checked), first, &faults),
+                ] {
+                    // (0.3 in f32 is 0.30000001.)
+                    prop_assert!(r.finite && r.max_abs <= limit * (1.0 + 1e-7), "{limit}: {r:?}");
+                }
+            }
+        }
+
+        /// Bursts of faults the check tells and errors it cannot: back within 1 % of the
+        /// fault-free command within 0.3 s of the end of the faults.
+        #[test]
+        fn recovers_from_any_fault_burst(
+            (first, faults) in crate::testing::burst(
+                1000..2000, 20, crate::testing::recoverable(6.3, 100.0, 0.25)),
+        ) {
+            for r in [
+                recovery(&limited::<f64>(0.3, true), first, &faults),
+                recovery(&limited::<f32>(0.3, true), first, &faults),
+            ] {
+                prop_assert!(r.finite && r.recovery <= 300, "{r:?}");
+            }
+        }
+    }
+
+    /// The faults of issue 11: one NaN measurement, with a limit and without.
+    #[test]
+    fn a_nan_is_refused_and_the_command_held() {
+        for limit in [0.2, f64::INFINITY] {
+            let c = limited::<f64>(limit, false);
+            let mut s = PiState::default();
+            let sp = Setpoint {
+                velocity: 10.0,
+                acceleration: 0.0,
+            };
+            let u1 = c.update(&mut s, VelocityInput::new(sp, at(9.9)));
+            let before = s;
+            for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+                let u = c.update(&mut s, VelocityInput::new(sp, at(bad)));
+                assert_eq!(u, u1, "{limit}: held");
+                assert_eq!(s.integral, before.integral);
+            }
+            assert_eq!((s.fault.count, s.fault.active), (3, true));
+            let u = c.update(&mut s, VelocityInput::new(sp, at(9.9)));
+            assert!(u.is_finite() && u > 0.0 && !s.fault.active);
+        }
+    }
 }

@@ -572,6 +572,7 @@ impl<T: Float, C: AsRef<[T]>, S> RepetitiveConfig<T, C, S> {
         };
         if let Some(kind) = refused {
             state.fault.reject(kind, dt);
+            self.skip(state, r);
             return state.u;
         }
         let lens = self.lens();
@@ -626,20 +627,10 @@ impl<T: Float, C: AsRef<[T]>, S> RepetitiveConfig<T, C, S> {
         let u = inner.u.max(-limit).min(limit);
         if !(memory.is_finite() && u_tilde.is_finite() && u.is_finite()) {
             state.fault.reject(FaultKind::Result, dt);
+            self.skip(state, r);
             return state.u;
         }
-        // Commit.
-        let buf = state.buffer.as_mut();
-        for (line, value) in [(0, memory), (1, w), (2, r), (3, d_hat)] {
-            let len = lens[line];
-            if len == 0 {
-                continue;
-            }
-            if let Some(slot) = buf.get_mut(offsets[line] + heads[line] % len) {
-                *slot = value;
-            }
-            state.heads[line] = (heads[line] + 1) % len;
-        }
+        self.push(state, [memory, w, r, d_hat]);
         state.u_tilde = u_tilde;
         state.memory = memory;
         state.d_hat = d_hat;
@@ -652,6 +643,52 @@ impl<T: Float, C: AsRef<[T]>, S> RepetitiveConfig<T, C, S> {
         }
         state.fault.accept(w);
         u
+    }
+}
+
+impl<T: Float, C: AsRef<[T]>, S: AsRef<[T]> + AsMut<[T]>> RepetitiveConfig<T, C, S> {
+    /// Writes this sample's `m`, `ω`, `r`, `d̂` into the delay lines and advances them.
+    fn push(&self, state: &mut RepetitiveState<T, S>, values: [T; 4]) {
+        let lens = self.lens();
+        let [lm, lw, lr, _] = lens;
+        let offsets = [0, lm, lm + lw, lm + lw + lr];
+        let heads = state.heads;
+        let buf = state.buffer.as_mut();
+        for (line, value) in values.into_iter().enumerate() {
+            let len = lens[line];
+            if len == 0 {
+                continue;
+            }
+            if let Some(slot) = buf.get_mut(offsets[line] + heads[line] % len) {
+                *slot = value;
+            }
+            state.heads[line] = (heads[line] + 1) % len;
+        }
+    }
+
+    /// A refused sample still marks `Δθ` of rotation: the delay lines advance, so that
+    /// they stay aligned with the shaft angle, with values that change nothing — the
+    /// memory keeps its slot (`m_i = m_{i−L}`), the speed is taken as the target `ũ`
+    /// (no tracking error to correct one period later), `d̂ = 0`, and the reference is
+    /// the last one when this one is not finite. Before the first sample nothing is
+    /// aligned yet and nothing moves.
+    fn skip(&self, state: &mut RepetitiveState<T, S>, r: T) {
+        if !state.primed {
+            return;
+        }
+        let [lm, lw, lr, _] = self.lens();
+        let [hm, _, hr, _] = state.heads;
+        let buf = state.buffer.as_ref();
+        // m_{i−L} is the slot about to be written; the last reference is one back.
+        let m_old = buf.get(hm).copied().unwrap_or(T::zero());
+        let r_last = if r.is_finite() {
+            r
+        } else {
+            buf.get(lm + lw + (hr + lr - 1) % lr)
+                .copied()
+                .unwrap_or(T::zero())
+        };
+        self.push(state, [m_old, state.u_tilde, r_last, T::zero()]);
     }
 }
 
@@ -1196,9 +1233,15 @@ mod tests {
         let before = s.clone();
         let u2 = c.update(&mut s, VelocityInput::new(sp, m(f64::NAN)));
         assert_eq!(u1, u2);
-        assert_eq!(s.buffer, before.buffer);
         assert_eq!(s.fault.count, 1);
-        assert_eq!(s.heads, before.heads);
+        // The lines advance (the shaft turned Δθ), the memory keeps its slot.
+        let l = c.period_samples();
+        for line in 0..4 {
+            assert_ne!(s.heads[line], before.heads[line], "line {line}");
+        }
+        assert_eq!(s.buffer[before.heads[0]], before.buffer[before.heads[0]]);
+        assert_eq!(s.buffer[l + before.heads[1]], before.u_tilde);
+        assert_eq!(s.u_tilde, before.u_tilde);
     }
 
     #[test]
@@ -1254,5 +1297,145 @@ mod tests {
         ));
         assert!(u.is_finite());
         assert!((r.state.u_tilde - (19.0 + 0.7 * 1.0)).abs() < 1e-5);
+    }
+
+    /// The sampled plant of eq. (22) in the position domain, exact for a speed held over
+    /// each interval: `ω_{i+1} = e^{Aτ} ω_i + β g(τ) u_i + d_i`, `τ = Δθ/ω_i`, with a
+    /// disturbance `d_i = 0.3 sin(2π i/L)` periodic in the angle.
+    #[derive(Debug, Clone, Copy)]
+    struct AnglePlant {
+        omega: f64,
+        i: usize,
+    }
+
+    impl AnglePlant {
+        fn input<T: Float>(&self) -> VelocityInput<T> {
+            VelocityInput::new(
+                Setpoint {
+                    velocity: T::of(20.0),
+                    acceleration: T::zero(),
+                },
+                Measurement {
+                    position: T::zero(),
+                    velocity: T::of(self.omega),
+                },
+            )
+        }
+
+        fn advance<T: Float>(&mut self, u: T) {
+            let tau = TAU / 36.0 / self.omega.max(0.5);
+            let d = 0.3 * (TAU * self.i as f64 / 36.0).sin();
+            self.omega =
+                (-10.0 * tau).exp() * self.omega + 10.0 * g_of(-10.0, tau) * u.as_f64() + d;
+            self.i += 1;
+        }
+    }
+
+    /// The robust configuration: speeds in [0, 100] rad/s, at most 2000 rad/s² (times the
+    /// predicted interval, about 9 ms at 20 rad/s, as the largest jump), a limit of 100.
+    /// The rate must bound the plant's real acceleration under the compensator's own
+    /// commands (`|dω/dt| ≤ 10 ω + 10 |u|`, up to 2000 here): a tighter one refuses the
+    /// plant's real response to a correction while the last command is held, which can
+    /// run the shaft backwards (tried: 200 rad/s² does).
+    fn robust<T: Float>(checked: bool) -> RepetitiveConfig<T, Vec<T>> {
+        let mut p = params(
+            k1_bar_example(),
+            k2_example(),
+            nonlinear(IntervalModel::HeldSpeed),
+        );
+        p.output_limit = T::of(100.0);
+        let c = RepetitiveConfig::new(p).unwrap();
+        if !checked {
+            return c;
+        }
+        c.with_plausibility(
+            Plausibility::new(crate::fault::PlausibilityParams {
+                min: T::zero(),
+                max: T::of(100.0),
+                max_rate: T::of(2000.0),
+            })
+            .unwrap(),
+        )
+    }
+
+    fn recovery<T: Float>(
+        c: &RepetitiveConfig<T, Vec<T>>,
+        first: usize,
+        faults: &[crate::testing::Corruption],
+    ) -> crate::testing::Recovery {
+        crate::testing::fault_recovery(
+            c,
+            state(c),
+            AnglePlant { omega: 20.0, i: 0 },
+            |p, _| p.input(),
+            crate::testing::corrupt_velocity,
+            |p, u| p.advance(u),
+            2000,
+            first,
+            faults,
+        )
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(24))]
+        /// Any speed at all, f32 and f64, with and without the check: every command is
+        /// finite and within the limit.
+        #[test]
+        fn every_command_is_finite_and_within_the_limit(
+            (first, faults) in crate::testing::burst(100..800, 80, crate::testing::anything()),
+        ) {
+            for checked in [false, true] {
+                for r in [
+                    recovery(&robust::<f64>(checked), first, &faults),
+                    recovery(&robust::<f32>(checked), first, &faults),
+                ] {
+                    prop_assert!(r.finite && r.max_abs <= 100.0, "{r:?}");
+                }
+            }
+        }
+
+        /// Faults the check tells (NaN, ±∞, ±1e30, glitches beyond 400 rad/s — the
+        /// allowance after 20 refused samples —, a sensor pinned beyond 100 rad/s) and
+        /// errors it cannot (stale dropouts, glitches below 0.05 rad/s): within 10
+        /// revolutions (360 samples) of the end of the faults the command is back within
+        /// 1 % of the fault-free run's.
+        #[test]
+        fn recovers_from_any_fault_burst(
+            (first, faults) in crate::testing::burst(
+                500..1000, 20, crate::testing::recoverable(400.0, 100.0, 0.05)),
+        ) {
+            for r in [
+                recovery(&robust::<f64>(true), first, &faults),
+                recovery(&robust::<f32>(true), first, &faults),
+            ] {
+                prop_assert!(r.finite && r.recovery <= 360, "{r:?}");
+            }
+        }
+    }
+
+    /// Issue 11: one speed sample of −10³⁰ corrupted the memory for good. With a range it
+    /// is refused; the memory stays inside the range whatever is accepted.
+    #[test]
+    fn a_huge_sample_no_longer_corrupts_the_memory() {
+        use crate::testing::Corruption::Huge;
+        let bad = recovery(&robust::<f64>(false), 500, &[Huge(false)]);
+        assert!(bad.recovery == usize::MAX, "unprotected: {bad:?}");
+        let good = recovery(&robust::<f64>(true), 500, &[Huge(false)]);
+        // One period and the K2 filter's tail: the held command's effect on the plant
+        // is learnt and replayed once, as (1 − λ^L)(1 − λK2) predicts.
+        assert!(good.recovery <= 72, "refused: {good:?}");
+        let c = robust::<f64>(true);
+        let mut s = state(&c);
+        let mut p = AnglePlant { omega: 20.0, i: 0 };
+        for k in 0..400 {
+            let mut input = p.input::<f64>();
+            // A sensor reading far below the truth but within the rate for a while.
+            if k >= 100 {
+                input.measurement.velocity = 0.5;
+            }
+            let u = c.update(&mut s, input);
+            p.advance(u);
+            assert!(s.buffer.iter().take(36).all(|m| (0.0..=100.0).contains(m)));
+        }
     }
 }
