@@ -250,3 +250,71 @@ fn predictor_mode_is_the_p_regulator() {
     let z1 = a.column("disturbance_estimate").unwrap();
     assert!(z1.iter().any(|v| v.abs() > 0.05));
 }
+
+/// RMS of the tracking error `v_d − v` of the continuous loop over `[t0, t1]` (RK4 at
+/// 20 µs, the reference of `sampled_loop_converges_to_the_continuous_loop`).
+fn continuous_late_rms(model: &ContinuousAec, t0: f64, t1: f64) -> f64 {
+    let steps = 500_000;
+    let mut q = model.initial_state(0.0, 0.0, 0.0);
+    let (mut sum, mut n) = (0.0, 0usize);
+    model.integrate(&mut q, 0.0, t1, steps, |t, st| {
+        if t >= t0 {
+            let e = model.reference.at(t).velocity - st[idx::V];
+            sum += e * e;
+            n += 1;
+        }
+    });
+    (sum / n as f64).sqrt()
+}
+
+/// The Section III scenario's AEC with the command lead `lead`, its RMS error over
+/// [9, 10] s.
+fn sampled_late_rms(lead: f64, integrator: eccentric::aec::Integrator) -> f64 {
+    use eccentric_sim::scenario::{ControllerKind, ControllerSpec};
+    let s = Scenario::from_file(&repo_scenario("aec-simulation.toml")).unwrap();
+    let c = &s.controllers[0];
+    let ControllerKind::Aec {
+        config,
+        initial,
+        compensate_after,
+    } = &c.kind
+    else {
+        panic!("the scenario's first controller is the AEC");
+    };
+    let spec = ControllerSpec {
+        name: c.name.clone(),
+        kind: ControllerKind::Aec {
+            config: config
+                .with_command_lead(lead)
+                .unwrap()
+                .with_integrator(integrator),
+            initial: *initial,
+            compensate_after: *compensate_after,
+        },
+    };
+    let r = s.run_one(&spec);
+    assert!(r.stop.is_none());
+    rms(&r.trace, "error", 9.0, 10.0).unwrap()
+}
+
+/// Issue 11, item 3: the command is held for one sample, half a sample of delay on the
+/// disturbance estimate, which leaves the sampled loop's late error hundreds of times the
+/// continuous loop's. Leading the estimate by h/2 along the internal model (6),
+/// `ẑ1 + (h/2) v θ̂ ẑ2`, removes most of it (the numbers are in docs/robustness.md).
+#[test]
+fn the_command_lead_cancels_most_of_the_hold_delay() {
+    use eccentric::aec::Integrator;
+    let continuous = continuous_late_rms(&paper_model(), 9.0, 10.0);
+    for integrator in [Integrator::Rk4, Integrator::ExponentialTrapezoid] {
+        let plain = sampled_late_rms(0.0, integrator);
+        let led = sampled_late_rms(0.5e-3, integrator);
+        println!(
+            "{integrator:?}: continuous {continuous:.3e}, sampled {plain:.3e} ({:.0}×), \
+             with the lead {led:.3e} ({:.0}×)",
+            plain / continuous,
+            led / continuous
+        );
+        assert!(plain / continuous > 100.0, "{plain} vs {continuous}");
+        assert!(led < plain / 5.0, "the lead: {led} against {plain}");
+    }
+}

@@ -206,14 +206,16 @@ pub struct AecConfig<T> {
 /// How the observer (27)–(30) is integrated over a sample interval (see the module docs).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Integrator {
-    /// The linear `(v̂, ẑ1)` pair by its exact flow, the coupling through `ẑ2` and `φ̂`
-    /// by the trapezoidal rule with an Euler predictor: second order, one evaluation of
-    /// the nonlinear terms per end of the substep. The default.
+    /// The classical fourth-order Runge–Kutta method on the whole field (4 serial
+    /// evaluations of (27)–(30) per substep). The default: every shipped result was
+    /// computed with it.
     #[default]
-    ExponentialTrapezoid,
-    /// The classical fourth-order Runge–Kutta method on the whole field (4 evaluations
-    /// per substep): the reference the default is checked against.
     Rk4,
+    /// The linear `(v̂, ẑ1)` pair by its exact flow, `θ̂` and `ẑ2` by the trapezoidal rule
+    /// with an Euler predictor: second order like the whole discretisation, as accurate
+    /// as RK4 against the continuous observer (tested), at about a third of the
+    /// latency (see `docs/performance.md`).
+    ExponentialTrapezoid,
 }
 
 /// `x(t + dt) = Φ x(t) + G0 f(t) + G1 f(t + dt)`: the exact solution over one substep of

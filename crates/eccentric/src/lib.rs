@@ -52,6 +52,7 @@ pub mod fault;
 pub mod filter;
 pub mod friction;
 pub mod pi;
+pub mod position;
 pub mod repetitive;
 
 mod float;

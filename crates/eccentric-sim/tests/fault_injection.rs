@@ -1,0 +1,294 @@
+//! Fault injection in the laboratory (issue 11): each compensator of the shipped
+//! scenarios, made robust by its plausibility check and bounded adaptation, runs through
+//! an encoder glitch, a dropout, NaN measurements and a saturated sensor; the faulty run
+//! is compared with the fault-free run of the same compensator and the recovery time
+//! measured. The numbers are in docs/robustness.md.
+//!
+//! The checks are set from the fault-free run, as a drive's commissioning would: the
+//! plausible range is ±10 times the largest measured value, the largest rate 10 times the
+//! largest change between two samples divided by the sample period.
+//!
+//! Recovery: with `u_c` the fault-free command and `u_f` the faulty one, the run has
+//! recovered at the first sample after which `|u_f − u_c| ≤ 0.01 max |u_c|` to the end of
+//! the run (the maximum over the samples after the fault); the recovery time is from the
+//! end of the fault to that sample.
+
+use eccentric::friction::{FrictionCompensated, FrictionCompensatedState};
+use eccentric::pi::PiState;
+use eccentric::repetitive::RepetitiveState;
+use eccentric::{Plausibility, PlausibilityParams};
+use eccentric_sim::controller::{Adapted, Controller, Sample, SampledAfc, Trigger};
+use eccentric_sim::scenario::{ControllerKind, Scenario};
+use eccentric_sim::simulate::simulate;
+use eccentric_sim::trace::ColumnSpec;
+use std::path::Path;
+
+/// What is corrupted, and how.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Fault {
+    /// One sample off by this much (an encoder miscount).
+    Glitch(f64),
+    /// The last value before the fault repeated (a lost sample stream).
+    Dropout,
+    /// NaN.
+    Nan,
+    /// Pinned at this value (a saturated sensor).
+    Saturated(f64),
+}
+
+/// A controller whose measured velocity (or output, for the AFC) is corrupted over
+/// `[from, to)`.
+struct Faulty {
+    inner: Box<dyn Controller>,
+    fault: Option<Fault>,
+    from: f64,
+    to: f64,
+    output: bool,
+    before: Option<f64>,
+}
+
+impl Controller for Faulty {
+    fn update(&mut self, sample: &Sample) -> f64 {
+        let mut s = *sample;
+        let value = if self.output {
+            &mut s.output
+        } else {
+            &mut s.measurement.velocity
+        };
+        let during = s.t >= self.from && s.t < self.to;
+        if !during {
+            self.before = Some(*value);
+        }
+        if let (Some(fault), true) = (self.fault, during) {
+            *value = match fault {
+                Fault::Glitch(d) => *value + d,
+                Fault::Dropout => self.before.unwrap_or(*value),
+                Fault::Nan => f64::NAN,
+                Fault::Saturated(rail) => rail,
+            };
+        }
+        self.inner.update(&s)
+    }
+    fn trigger(&self) -> Trigger {
+        self.inner.trigger()
+    }
+    fn telemetry_columns(&self) -> &[ColumnSpec] {
+        self.inner.telemetry_columns()
+    }
+    fn telemetry(&self, out: &mut [f64]) {
+        self.inner.telemetry(out)
+    }
+}
+
+fn scenario(name: &str, duration: Option<(&str, &str)>) -> Scenario {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../scenarios")
+        .join(name);
+    let text = std::fs::read_to_string(&path).unwrap();
+    let text = match duration {
+        Some((from, to)) => text.replace(from, to),
+        None => text,
+    };
+    Scenario::from_toml(&text, &path).unwrap()
+}
+
+/// The plausibility check set from a fault-free run's column (see the module docs).
+fn calibrated(values: &[f64], h: f64, angle_triggered: bool) -> Plausibility<f64> {
+    let peak = values.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let step = values
+        .windows(2)
+        .fold(0.0f64, |m, w| m.max((w[1] - w[0]).abs()));
+    let (min, max) = if angle_triggered {
+        (0.0, 10.0 * peak)
+    } else {
+        (-10.0 * peak, 10.0 * peak)
+    };
+    Plausibility::new(PlausibilityParams {
+        min,
+        max,
+        max_rate: 10.0 * step.max(1e-3 * peak) / h,
+    })
+    .unwrap()
+}
+
+/// The compensator `kind` with the check `p` and its bounded adaptation.
+fn robust(kind: &ControllerKind, p: Plausibility<f64>) -> Box<dyn Controller> {
+    match kind {
+        ControllerKind::Aec {
+            config,
+            initial,
+            compensate_after,
+        } => Box::new(
+            Adapted::new(
+                config
+                    .with_plausibility(p)
+                    .with_theta_range(0.0, 1.0)
+                    .unwrap(),
+                *initial,
+            )
+            .compensating_after(*compensate_after),
+        ),
+        ControllerKind::WithFrictionFeedforward { inner, feedforward } => match &**inner {
+            ControllerKind::Pi { config } => Box::new(Adapted::new(
+                FrictionCompensated::new(config.with_plausibility(p), *feedforward).unwrap(),
+                FrictionCompensatedState::new(PiState::default()),
+            )),
+            ControllerKind::Aec {
+                config,
+                initial,
+                compensate_after,
+            } => Box::new(
+                Adapted::new(
+                    FrictionCompensated::new(
+                        config
+                            .with_plausibility(p)
+                            .with_theta_range(0.0, 1.0)
+                            .unwrap(),
+                        *feedforward,
+                    )
+                    .unwrap(),
+                    FrictionCompensatedState::new(*initial),
+                )
+                .compensating_after(*compensate_after),
+            ),
+            _ => unreachable!("the shipped feedforwards wrap a PI or an AEC"),
+        },
+        ControllerKind::Afc { sampled, .. } => SampledAfc {
+            config: sampled
+                .config
+                .with_plausibility(p)
+                .with_theta_bound(1e3)
+                .unwrap(),
+            ..(**sampled).clone()
+        }
+        .controller(),
+        ControllerKind::Repetitive {
+            config,
+            stall_timeout,
+            ..
+        } => {
+            let c = config.clone().with_plausibility(p);
+            let state = RepetitiveState::new(&c, vec![0.0; c.state_len()]).unwrap();
+            Box::new(Adapted::new(c, state).with_stall_timeout(*stall_timeout))
+        }
+        _ => unreachable!("not a compensator of this test"),
+    }
+}
+
+/// Runs controller `name` of `s` fault-free and with each fault over `[from, from +
+/// length)`; returns, per fault, the recovery time (s) and whether every command was
+/// finite.
+fn recovery_times(
+    s: &Scenario,
+    name: &str,
+    output: bool,
+    from: f64,
+    length: f64,
+) -> Vec<(Fault, f64)> {
+    let spec = s.controller(name).unwrap();
+    let h = s.simulation.sample_time;
+    // Calibrate on a fault-free run of the scenario's own compensator.
+    let base = s.run_one(spec);
+    let column = if output { "y" } else { "velocity" };
+    let angle = matches!(spec.kind, ControllerKind::Repetitive { .. });
+    let values = base.trace.column(column).unwrap();
+    let h_sample = if angle {
+        // The angle samples' shortest interval.
+        base.trace
+            .t()
+            .windows(2)
+            .fold(f64::INFINITY, |m, w| m.min(w[1] - w[0]))
+    } else {
+        h
+    };
+    let check = calibrated(values, h_sample, angle);
+    let range = check.params().max;
+    let run = |fault: Option<Fault>| {
+        let mut c = Faulty {
+            inner: robust(&spec.kind, check),
+            fault,
+            from,
+            to: from + length,
+            output,
+            before: None,
+        };
+        let r = simulate(
+            s.plant.plant(),
+            &s.reference,
+            s.sensor,
+            &mut c,
+            &s.simulation,
+        );
+        assert!(r.stop.is_none(), "{name} {fault:?}: {:?}", r.stop);
+        r.trace
+    };
+    let clean = run(None);
+    let faults = [
+        Fault::Glitch(0.5 * range),
+        Fault::Dropout,
+        Fault::Nan,
+        Fault::Saturated(1.5 * range),
+    ];
+    faults
+        .into_iter()
+        .map(|fault| {
+            let f = run(Some(fault));
+            let (uc, uf) = (clean.column("u").unwrap(), f.column("u").unwrap());
+            assert!(uf.iter().all(|u| u.is_finite()), "{name} {fault:?}");
+            let t = f.t();
+            let n = uc.len().min(uf.len());
+            let end = t.iter().position(|&tk| tk >= from + length).unwrap();
+            let scale = uc[end..n].iter().fold(0.0f64, |m, u| m.max(u.abs()));
+            let last_bad = (end..n)
+                .rev()
+                .find(|&k| (uf[k] - uc[k]).abs() > 0.01 * scale);
+            let time = match last_bad {
+                None => 0.0,
+                Some(k) if k + 1 < n => t[k + 1] - t[end],
+                Some(_) => f64::INFINITY,
+            };
+            println!("{name}: {fault:?} for {length} s at {from} s: recovered in {time:.4} s");
+            (fault, time)
+        })
+        .collect()
+}
+
+#[test]
+fn aec_recovers_from_every_fault() {
+    let s = scenario("aec-simulation.toml", None);
+    for (fault, t) in recovery_times(&s, "aec", false, 7.0, 0.02) {
+        assert!(t <= 1.0, "{fault:?}: {t} s");
+    }
+}
+
+#[test]
+fn pi_and_aec_with_friction_feedforward_recover_on_the_rig() {
+    let s = scenario(
+        "aec-rig-table2-vd2.toml",
+        Some(("duration = 40.0", "duration = 14.0")),
+    );
+    for name in ["pi", "aec"] {
+        for (fault, t) in recovery_times(&s, name, false, 12.0, 0.02) {
+            assert!(t <= 1.5, "{name} {fault:?}: {t} s");
+        }
+    }
+}
+
+#[test]
+fn afc_recovers_from_every_fault() {
+    let s = scenario(
+        "afc-fig11.toml",
+        Some(("duration = 30.0", "duration = 12.0")),
+    );
+    for (fault, t) in recovery_times(&s, "augmented_error", true, 10.0, 0.02) {
+        assert!(t <= 1.5, "{fault:?}: {t} s");
+    }
+}
+
+#[test]
+fn repetitive_recovers_from_every_fault() {
+    let s = scenario("rep-fig3.toml", None);
+    for (fault, t) in recovery_times(&s, "nonlinear", false, 5.0, 0.02) {
+        assert!(t <= 3.0, "{fault:?}: {t} s");
+    }
+}
