@@ -254,7 +254,7 @@ fn predictor_mode_is_the_p_regulator() {
 /// RMS of the tracking error `v_d − v` of the continuous loop over `[t0, t1]` (RK4 at
 /// 20 µs, the reference of `sampled_loop_converges_to_the_continuous_loop`).
 fn continuous_late_rms(model: &ContinuousAec, t0: f64, t1: f64) -> f64 {
-    let steps = 500_000;
+    let steps = (t1 / 20e-6).round() as usize;
     let mut q = model.initial_state(0.0, 0.0, 0.0);
     let (mut sum, mut n) = (0.0, 0usize);
     model.integrate(&mut q, 0.0, t1, steps, |t, st| {
@@ -267,11 +267,14 @@ fn continuous_late_rms(model: &ContinuousAec, t0: f64, t1: f64) -> f64 {
     (sum / n as f64).sqrt()
 }
 
-/// The Section III scenario's AEC with the command lead `lead`, its RMS error over
-/// [9, 10] s.
-fn sampled_late_rms(lead: f64, integrator: eccentric::aec::Integrator) -> f64 {
+/// The Section III scenario's AEC run for `t1` seconds with the command lead `lead`, its
+/// RMS error over `[t1 − 1, t1]`.
+fn sampled_late_rms(lead: f64, integrator: eccentric::aec::Integrator, t1: f64) -> f64 {
     use eccentric_sim::scenario::{ControllerKind, ControllerSpec};
-    let s = Scenario::from_file(&repo_scenario("aec-simulation.toml")).unwrap();
+    let text = std::fs::read_to_string(repo_scenario("aec-simulation.toml")).unwrap();
+    let body = &text[..text.find("[metrics]").unwrap()];
+    let body = body.replace("duration = 10.0", &format!("duration = {t1}"));
+    let s = Scenario::from_toml(&body, Path::new("late.toml")).unwrap();
     let c = &s.controllers[0];
     let ControllerKind::Aec {
         config,
@@ -294,27 +297,39 @@ fn sampled_late_rms(lead: f64, integrator: eccentric::aec::Integrator) -> f64 {
     };
     let r = s.run_one(&spec);
     assert!(r.stop.is_none());
-    rms(&r.trace, "error", 9.0, 10.0).unwrap()
+    rms(&r.trace, "error", t1 - 1.0, t1).unwrap()
 }
 
 /// Issue 11, item 3: the command is held for one sample, half a sample of delay on the
-/// disturbance estimate, which leaves the sampled loop's late error hundreds of times the
-/// continuous loop's. Leading the estimate by h/2 along the internal model (6),
-/// `ẑ1 + (h/2) v θ̂ ẑ2`, removes most of it (the numbers are in docs/robustness.md).
+/// disturbance estimate and the feedforward, which leaves the converged sampled loop's
+/// error 11 times the continuous loop's (RMS over the last second of 40 s). Leading both
+/// by h/2 (the estimate along the internal model (6), `ẑ1 + (h/2) v θ̂ ẑ2`, the
+/// reference acceleration by its last difference) removes it to within 10 % (the
+/// numbers are in docs/robustness.md).
 #[test]
 fn the_command_lead_cancels_most_of_the_hold_delay() {
     use eccentric::aec::Integrator;
-    let continuous = continuous_late_rms(&paper_model(), 9.0, 10.0);
-    for integrator in [Integrator::Rk4, Integrator::ExponentialTrapezoid] {
-        let plain = sampled_late_rms(0.0, integrator);
-        let led = sampled_late_rms(0.5e-3, integrator);
-        println!(
-            "{integrator:?}: continuous {continuous:.3e}, sampled {plain:.3e} ({:.0}×), \
+    for t1 in [10.0, 40.0] {
+        let continuous = continuous_late_rms(&paper_model(), t1 - 1.0, t1);
+        for integrator in [Integrator::Rk4, Integrator::ExponentialTrapezoid] {
+            let plain = sampled_late_rms(0.0, integrator, t1);
+            let led = sampled_late_rms(0.5e-3, integrator, t1);
+            println!(
+                "{t1} s {integrator:?}: continuous {continuous:.3e}, sampled {plain:.3e} ({:.0}×), \
              with the lead {led:.3e} ({:.0}×)",
-            plain / continuous,
-            led / continuous
-        );
-        assert!(plain / continuous > 100.0, "{plain} vs {continuous}");
-        assert!(led < plain / 5.0, "the lead: {led} against {plain}");
+                plain / continuous,
+                led / continuous
+            );
+            if t1 == 40.0 {
+                // Converged: the hold leaves the sampled loop 11× the continuous loop's
+                // error; with the lead it is within 10 % of it.
+                assert!(plain > 5.0 * continuous, "{plain} vs {continuous}");
+                assert!(
+                    led < 1.1 * continuous,
+                    "the lead: {led} against {continuous}"
+                );
+            }
+            assert!(led < plain, "the lead: {led} against {plain}");
+        }
     }
 }

@@ -8,10 +8,12 @@
 //! plausible range is ±10 times the largest measured value, the largest rate 10 times the
 //! largest change between two samples divided by the sample period.
 //!
-//! Recovery: with `u_c` the fault-free command and `u_f` the faulty one, the run has
-//! recovered at the first sample after which `|u_f − u_c| ≤ 0.01 max |u_c|` to the end of
-//! the run (the maximum over the samples after the fault); the recovery time is from the
-//! end of the fault to that sample.
+//! Recovery: with `u_c` the fault-free command and `u_f` the faulty one, each averaged
+//! over the last 20 samples (the encoder's quantisation noise, which any perturbation
+//! reshuffles, is not a failure to recover), the run has recovered at the first sample
+//! after which `|u_f − u_c| ≤ 0.01 max |u_c|` to the end of the run (the maximum over the
+//! samples after the fault); the recovery time is from the end of the fault to that
+//! sample.
 
 use eccentric::friction::{FrictionCompensated, FrictionCompensatedState};
 use eccentric::pi::PiState;
@@ -23,10 +25,10 @@ use eccentric_sim::simulate::simulate;
 use eccentric_sim::trace::ColumnSpec;
 use std::path::Path;
 
-/// What is corrupted, and how.
+/// What is corrupted, and how (over the fault's window, but the glitch).
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Fault {
-    /// One sample off by this much (an encoder miscount).
+    /// The window's first sample off by this much (an encoder miscount).
     Glitch(f64),
     /// The last value before the fault repeated (a lost sample stream).
     Dropout,
@@ -45,6 +47,8 @@ struct Faulty {
     to: f64,
     output: bool,
     before: Option<f64>,
+    /// Whether the one-sample glitch has been applied.
+    glitched: bool,
 }
 
 impl Controller for Faulty {
@@ -61,7 +65,12 @@ impl Controller for Faulty {
         }
         if let (Some(fault), true) = (self.fault, during) {
             *value = match fault {
-                Fault::Glitch(d) => *value + d,
+                // An encoder miscount spoils one sample only.
+                Fault::Glitch(d) if !self.glitched => {
+                    self.glitched = true;
+                    *value + d
+                }
+                Fault::Glitch(_) => *value,
                 Fault::Dropout => self.before.unwrap_or(*value),
                 Fault::Nan => f64::NAN,
                 Fault::Saturated(rail) => rail,
@@ -85,9 +94,11 @@ fn scenario(name: &str, duration: Option<(&str, &str)>) -> Scenario {
         .join("../../scenarios")
         .join(name);
     let text = std::fs::read_to_string(&path).unwrap();
+    // The metrics windows are the reproductions', not this test's.
+    let text = &text[..text.find("[metrics]").unwrap_or(text.len())];
     let text = match duration {
         Some((from, to)) => text.replace(from, to),
-        None => text,
+        None => text.to_string(),
     };
     Scenario::from_toml(&text, &path).unwrap()
 }
@@ -175,6 +186,20 @@ fn robust(kind: &ControllerKind, p: Plausibility<f64>) -> Box<dyn Controller> {
     }
 }
 
+/// The command averaged over the last `SMOOTH` samples: the rig's encoder quantises the
+/// velocity, and a perturbation reshuffles which counts the two runs see, a difference
+/// of noise that is not a failure to recover.
+const SMOOTH: usize = 20;
+
+fn smooth(u: &[f64]) -> Vec<f64> {
+    (0..u.len())
+        .map(|k| {
+            let w = &u[k.saturating_sub(SMOOTH - 1)..=k];
+            w.iter().sum::<f64>() / w.len() as f64
+        })
+        .collect()
+}
+
 /// Runs controller `name` of `s` fault-free and with each fault over `[from, from +
 /// length)`; returns, per fault, the recovery time (s) and whether every command was
 /// finite.
@@ -184,6 +209,19 @@ fn recovery_times(
     output: bool,
     from: f64,
     length: f64,
+) -> Vec<(Fault, f64)> {
+    recovery_times_of(s, name, output, from, length, true)
+}
+
+/// [`recovery_times`], with the compensator `protected` by its check and bounds, or as
+/// the scenario builds it (only non-finite values refused).
+fn recovery_times_of(
+    s: &Scenario,
+    name: &str,
+    output: bool,
+    from: f64,
+    length: f64,
+    protected: bool,
 ) -> Vec<(Fault, f64)> {
     let spec = s.controller(name).unwrap();
     let h = s.simulation.sample_time;
@@ -205,12 +243,17 @@ fn recovery_times(
     let range = check.params().max;
     let run = |fault: Option<Fault>| {
         let mut c = Faulty {
-            inner: robust(&spec.kind, check),
+            inner: if protected {
+                robust(&spec.kind, check)
+            } else {
+                spec.kind.build()
+            },
             fault,
             from,
             to: from + length,
             output,
             before: None,
+            glitched: false,
         };
         let r = simulate(
             s.plant.plant(),
@@ -219,7 +262,11 @@ fn recovery_times(
             &mut c,
             &s.simulation,
         );
-        assert!(r.stop.is_none(), "{name} {fault:?}: {:?}", r.stop);
+        assert!(
+            r.stop.is_none() || !protected,
+            "{name} {fault:?}: {:?}",
+            r.stop
+        );
         r.trace
     };
     let clean = run(None);
@@ -233,11 +280,17 @@ fn recovery_times(
         .into_iter()
         .map(|fault| {
             let f = run(Some(fault));
-            let (uc, uf) = (clean.column("u").unwrap(), f.column("u").unwrap());
-            assert!(uf.iter().all(|u| u.is_finite()), "{name} {fault:?}");
+            let finite = f.column("u").unwrap().iter().all(|u| u.is_finite());
+            assert!(finite || !protected, "{name} {fault:?}");
+            let (uc, uf) = (
+                smooth(clean.column("u").unwrap()),
+                smooth(f.column("u").unwrap()),
+            );
             let t = f.t();
             let n = uc.len().min(uf.len());
-            let end = t.iter().position(|&tk| tk >= from + length).unwrap();
+            let Some(end) = t[..n].iter().position(|&tk| tk >= from + length) else {
+                return (fault, f64::INFINITY);
+            };
             let scale = uc[end..n].iter().fold(0.0f64, |m, u| m.max(u.abs()));
             let last_bad = (end..n)
                 .rev()
@@ -247,7 +300,10 @@ fn recovery_times(
                 Some(k) if k + 1 < n => t[k + 1] - t[end],
                 Some(_) => f64::INFINITY,
             };
-            println!("{name}: {fault:?} for {length} s at {from} s: recovered in {time:.4} s");
+            let how = if protected { "protected" } else { "as shipped" };
+            println!(
+                "{name} ({how}): {fault:?} for {length} s at {from} s: recovered in {time:.4} s"
+            );
             (fault, time)
         })
         .collect()
@@ -258,6 +314,13 @@ fn aec_recovers_from_every_fault() {
     let s = scenario("aec-simulation.toml", None);
     for (fault, t) in recovery_times(&s, "aec", false, 7.0, 0.02) {
         assert!(t <= 1.0, "{fault:?}: {t} s");
+    }
+    // The test can fail: as shipped (only non-finite values refused) the glitch and the
+    // saturated sensor enter the observer and the command is still off at the end.
+    for (fault, t) in recovery_times_of(&s, "aec", false, 7.0, 0.02, false) {
+        if matches!(fault, Fault::Glitch(_) | Fault::Saturated(_)) {
+            assert!(t > 1.0, "{fault:?}: {t} s unprotected");
+        }
     }
 }
 

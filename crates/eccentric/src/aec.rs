@@ -69,23 +69,89 @@
 //!   hold fed the plant;
 //! * the measured velocity and the reference are interpolated *linearly* between their
 //!   samples at `t_{k−1}` and `t_k` (so no sample is extrapolated, and no delay is added);
-//! * the interval is integrated by `substeps` classical Runge–Kutta (RK4) steps.
+//! * the interval is integrated in `substeps` steps of `h/substeps` by one of two
+//!   [`Integrator`]s:
+//!   * [`Integrator::Rk4`] (the default): classical Runge–Kutta on the whole field, four
+//!     serial evaluations of (27)–(30) a step, error `O((h/m)⁴)`;
+//!   * [`Integrator::ExponentialTrapezoid`]: the `(v̂, ẑ1)` pair is linear with constant
+//!     coefficients, `d/dt (v̂, ẑ1) = A (v̂, ẑ1) + f`, `A = [[−k0/J, 1/J], [−k1, 0]]`,
+//!     driven by `f = ((u + k0 v)/J, k1 v − s k1 (v_d − v) + v θ̂ ẑ2)`; its exact flow
+//!     for a forcing linear over the step, `x₁ = Φ x₀ + G0 f₀ + G1 f₁` with
+//!     `Φ = e^{A dt}` and `G0`, `G1` from the exponential of the augmented matrix, is
+//!     computed once at construction. The rest is slow: `ẑ2` by the trapezoidal rule on
+//!     (29), and `θ̂` — not `φ̂`, whose rate has `v³` terms that cancel against those of
+//!     `(Jγ/2) v² ẑ2` — by the trapezoidal rule on
+//!     `dθ̂/dt = −γ v ẑ2 (ẑ1 + u) + 2 (Jγ/2) v v̇ ẑ2`, which is (25) with (29)–(30) along
+//!     the interpolated velocity (`v̇` its slope); the coupling term `v θ̂ ẑ2` at the end
+//!     of the step takes an Euler predictor of `ẑ2` and `θ̂`. It is second order, like
+//!     the interpolation, so the discrete observer's error against the continuous one
+//!     is the same: within 5 % of RK4's at `h` = 4 ms and below it at 1–2 ms (tested),
+//!     with one evaluation of the nonlinear terms at each end of the step instead of four
+//!     serial ones. It changes the rig's reproduced numbers in their third digit
+//!     (within the discretisation's own error; no verdict), which is why it is not yet
+//!     the default.
 //!
-//! The linear interpolation of a smooth velocity has an `O(h²)` error, RK4 an `O((h/m)⁴)`
-//! one, so the discrete observer follows the continuous observer driven by the same
-//! signals to `O(h²)` (tested). In closed loop the command itself is held, a half-sample
+//! The linear interpolation of a smooth velocity has an `O(h²)` error, so the discrete
+//! observer follows the continuous observer driven by the same signals to `O(h²)` with
+//! either integrator (tested). In closed loop the command itself is held, a half-sample
 //! delay that any sampled controller has, so the sampled loop differs from the
-//! continuous-time loop by `O(h)` (tested in the simulator).
+//! continuous-time loop by `O(h)` (tested in the simulator), unless the command is led.
 //!
 //! The velocity interpolation also means `φ̂` integrates (30) with the acceleration of the
 //! interpolant; (25) is then evaluated with the sampled `v_k`, which keeps `θ̂` consistent
 //! with (19) to the same order.
 //!
+//! ### The command lead
+//!
+//! The command of sample `k` acts over `[t_k, t_{k+1}]`; computed from the states at
+//! `t_k`, it is half a sample late on average, and on the converged Section III loop that
+//! leaves the sampled loop's tracking error 11 times the continuous loop's (RMS over the
+//! last second of 40 s: 8.2e-4 against 7.3e-5 rad/s). [`AecConfig::with_command_lead`]
+//! evaluates the two terms that move within the interval a lead `ℓ` ahead, `ℓ = h/2`
+//! centring them on it, as the AFC does with its phase:
+//!
+//! ```text
+//! u_k = J (a_d,k + ℓ (a_d,k − a_d,k−1)/h) − k_v (v_k − v_d,k) − s (ẑ1 + ℓ v_k θ̂ ẑ2)
+//! ```
+//!
+//! the disturbance estimate along the internal model (6) (`dz1/dt = v ω² z2`) and the
+//! reference acceleration by its last difference. On the same loop the error is then
+//! within 6 % of the continuous loop's (7.7e-5 rad/s; tested in the simulator). The
+//! observer integrates the command actually held, so (27)–(30) and Theorem 1 are
+//! untouched: the lead changes only which command the plant receives, by `O(h)`.
+//!
+//! ## Bad measurements and bounded adaptation
+//!
+//! A sample is refused ([`crate::fault`]) when the reference is not finite, or the
+//! measured velocity fails the configuration's [`Plausibility`] check (by default only
+//! NaN and ±∞; [`AecConfig::with_plausibility`] adds a speed range and an acceleration
+//! bound), or the new states would not be finite: the last command is held, the states
+//! stay as they were, [`AecState::fault`] counts it. The next accepted sample integrates
+//! the observer over the whole time since the last accepted one (the command really was
+//! held over it; the velocity is interpolated linearly across the gap), up to
+//! [`MAX_CATCH_UP`] intervals, beyond which the time is skipped; a long fault thus costs
+//! a phase error of the internal model of `ω v` times the skipped time, which the
+//! observer corrects at the rate of its slow root.
+//!
+//! [`AecConfig::with_theta_range`] projects `θ̂` onto `[θ_min, θ_max]` at every sample
+//! (and resets `φ̂` by (25) so that the two agree). Projection is the standard bounded
+//! adaptation of the literature, and it keeps Theorem 1: if `ω² ∈ [θ_min, θ_max]`, the
+//! projected estimate is never farther from `ω²` than the unprojected one
+//! (`|Proj(θ̂) − ω²| ≤ |θ̂ − ω²|`, the interval being convex), so the `γ⁻¹ θ̃²` term of `V`
+//! can only fall at a projection and `dV/dt ≤ 0` holds between them; if `ω²` is outside
+//! the interval the guarantee is lost (θ̂ sticks at the bound). `θ = ω² ≥ 0` always, so
+//! `θ_min = 0` is safe; `θ_max` is the largest number of disturbance cycles per radian,
+//! squared, that the machine can have. Without it, an accepted glitch drives `θ̂` where
+//! the adaptation never brings it back (issue 11: `θ̂ = 72.6` for 0.04 after a
+//! +200 rad/s sample).
+//!
 //! ### Stable range of the discretisation
 //!
 //! The fastest root of the (v̂, ẑ1) pair, of modulus `ρ = max(|λ|)` from the polynomial
 //! above, must lie in RK4's stability region: [`AecConfig::new`] refuses
-//! `ρ h / substeps > 2.5` (the region reaches −2.785 on the real axis). For accuracy the
+//! `ρ h / substeps > 2.5` (the region reaches −2.785 on the real axis). (The exponential
+//! step integrates that pair exactly and would not need the bound; it is kept, so that
+//! the choice of integrator never changes which configurations are accepted.) For accuracy the
 //! internal model's oscillation per substep, `ω |v| h / substeps`, should also stay well
 //! below 1; that depends on the unknown `ω` and is the user's to check (at the paper's
 //! `ω = 0.2`, `|v| ≤ 20` rad/s, `h = 1` ms it is 0.004).
@@ -257,6 +323,8 @@ pub struct AecState<T> {
     pub last_velocity: T,
     /// Reference velocity at the last sample (rad/s).
     pub last_reference: T,
+    /// Reference acceleration at the last sample (rad/s²), for the command lead.
+    pub last_acceleration: T,
     /// Command returned at the last sample (N m), held until this sample.
     pub last_command: T,
     /// Mode the last command was computed in.
@@ -292,6 +360,7 @@ impl<T: Float> AecState<T> {
             primed: false,
             last_velocity: T::zero(),
             last_reference: T::zero(),
+            last_acceleration: T::zero(),
             last_command: T::zero(),
             last_mode: Mode::Predictor,
             direction: T::zero(),
@@ -610,14 +679,22 @@ impl<T: Float> AecConfig<T> {
         }
         let s: T = state.mode.s();
         let p = &self.params;
-        // The estimate a lead ℓ ahead by the internal model (6): dẑ1/dt ≈ v θ̂ ẑ2.
+        // With a lead ℓ, the estimate and the feedforward a lead ahead: the estimate by
+        // the internal model (6), dẑ1/dt ≈ v θ̂ ẑ2, the reference acceleration by its
+        // last difference.
         let lead = self.command_lead;
-        let estimate = if lead > T::zero() {
-            q.z1_hat + lead * v * theta * q.z2_hat
+        let ad = setpoint.acceleration;
+        let (estimate, ad) = if lead > T::zero() {
+            let jerk = if state.primed {
+                (ad - state.last_acceleration) / h
+            } else {
+                T::zero()
+            };
+            (q.z1_hat + lead * v * theta * q.z2_hat, ad + lead * jerk)
         } else {
-            q.z1_hat
+            (q.z1_hat, ad)
         };
-        let u = p.inertia * setpoint.acceleration - p.kv * (v - vd) - s * estimate;
+        let u = p.inertia * ad - p.kv * (v - vd) - s * estimate;
         if !all_finite([q.v_hat, q.z1_hat, q.z2_hat, q.phi_hat, theta, u]) {
             state.fault.reject(FaultKind::Result, h);
             return state.last_command;
@@ -633,6 +710,7 @@ impl<T: Float> AecConfig<T> {
         state.direction = direction;
         state.last_velocity = v;
         state.last_reference = vd;
+        state.last_acceleration = setpoint.acceleration;
         state.last_command = u;
         state.last_mode = state.mode;
         state.fault.accept(v);
