@@ -2,7 +2,7 @@
 //! estimate of order 5 (the ZOH model of eq. (18) read before the update) and order 10
 //! (the laboratory's padded size).
 
-use criterion::{Criterion, criterion_group, criterion_main};
+use criterion::{criterion_group, criterion_main};
 use eccentric::afc::{AfcState, LtvConfig, LtvState};
 use eccentric::{AfcInput, Compensator, Float};
 use std::hint::black_box;
@@ -10,9 +10,9 @@ use std::hint::black_box;
 #[path = "common/mod.rs"]
 #[allow(dead_code)]
 mod common;
-use common::{afc_config as config, afc_inputs as inputs};
+use common::{Bench, afc_config as config, afc_inputs as inputs};
 
-fn adaptive<T: Float, const N: usize>(c: &mut Criterion, name: &str) {
+fn adaptive<T: Float, const N: usize>(c: &mut Bench, name: &str) {
     let config = config::<T, N>();
     let mut state = AfcState::<T, N>::default();
     let inputs = inputs::<T>();
@@ -26,7 +26,7 @@ fn adaptive<T: Float, const N: usize>(c: &mut Criterion, name: &str) {
     });
 }
 
-fn ltv<T: Float, const N: usize>(c: &mut Criterion, name: &str) {
+fn ltv<T: Float, const N: usize>(c: &mut Bench, name: &str) {
     let config = LtvConfig::new(config::<T, N>());
     let mut state = LtvState::<T, N>::new([T::zero(); 2]);
     let inputs = inputs::<T>();
@@ -40,7 +40,7 @@ fn ltv<T: Float, const N: usize>(c: &mut Criterion, name: &str) {
     });
 }
 
-fn benches(c: &mut Criterion) {
+fn benches(c: &mut Bench) {
     adaptive::<f32, 5>(c, "afc_update_f32_order5");
     adaptive::<f64, 5>(c, "afc_update_f64_order5");
     adaptive::<f64, 10>(c, "afc_update_f64_order10");
@@ -48,5 +48,9 @@ fn benches(c: &mut Criterion) {
     ltv::<f64, 5>(c, "afc_ltv_update_f64_order5");
 }
 
-criterion_group!(afc, benches);
+criterion_group! {
+    name = afc;
+    config = common::criterion();
+    targets = benches
+}
 criterion_main!(afc);

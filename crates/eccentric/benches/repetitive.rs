@@ -1,7 +1,7 @@
 //! Cost of one `update` of the repetitive compensator (L = 36, q = 11), in f32 and f64,
 //! for each inner loop.
 
-use criterion::{Criterion, criterion_group, criterion_main};
+use criterion::{criterion_group, criterion_main};
 use eccentric::repetitive::{InnerLoop, IntervalModel, RepetitiveState};
 use eccentric::{Compensator, Float};
 use std::hint::black_box;
@@ -9,9 +9,9 @@ use std::hint::black_box;
 #[path = "common/mod.rs"]
 #[allow(dead_code)]
 mod common;
-use common::{repetitive_config, repetitive_inputs};
+use common::{Bench, repetitive_config, repetitive_inputs};
 
-fn bench<T: Float>(c: &mut Criterion, name: &str, inner_loop: InnerLoop<T>, k2: &[f64]) {
+fn bench<T: Float>(c: &mut Bench, name: &str, inner_loop: InnerLoop<T>, k2: &[f64]) {
     let config = repetitive_config(inner_loop, k2);
     let mut state = RepetitiveState::new(&config, vec![T::zero(); config.state_len()]).unwrap();
     // Precomputed so that the benchmark measures `update` alone.
@@ -39,7 +39,7 @@ fn exact<T: Float>(min_speed: f64) -> InnerLoop<T> {
     }
 }
 
-fn benches(c: &mut Criterion) {
+fn benches(c: &mut Bench) {
     bench::<f32>(c, "repetitive_held_speed_f32", held(0.01), &[]);
     bench::<f64>(c, "repetitive_held_speed_f64", held(0.01), &[]);
     bench::<f64>(
@@ -60,5 +60,9 @@ fn benches(c: &mut Criterion) {
     );
 }
 
-criterion_group!(compensators, benches);
+criterion_group! {
+    name = compensators;
+    config = common::criterion();
+    targets = benches
+}
 criterion_main!(compensators);

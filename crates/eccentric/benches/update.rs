@@ -1,20 +1,20 @@
 //! Cost of one `update` of each compensator, in f32 and f64.
 
-use criterion::{Criterion, criterion_group, criterion_main};
-use eccentric::aec::{AecConfig, AecParams, AecState, Integrator};
+use criterion::{criterion_group, criterion_main};
+use eccentric::aec::{AecConfig, AecParams, Integrator};
 use eccentric::friction::{
     FrictionFeedforwardConfig, FrictionFeedforwardParams, FrictionFeedforwardState, LuGreParams,
 };
 use eccentric::pi::{PiConfig, PiParams, PiState};
-use eccentric::{Compensator, Float, Measurement, Mode, Setpoint, VelocityInput};
+use eccentric::{Compensator, Float, Measurement, Setpoint, VelocityInput};
 use std::hint::black_box;
 
 #[path = "common/mod.rs"]
 #[allow(dead_code)]
 mod common;
-use common::aec_closed_loop;
+use common::{Bench, aec_closed_loop};
 
-fn aec<T: Float>(c: &mut Criterion, name: &str, integrator: Integrator) {
+fn aec<T: Float>(c: &mut Bench, name: &str, integrator: Integrator) {
     let config = AecConfig::new(AecParams::<T>::paper_simulation())
         .unwrap()
         .with_integrator(integrator);
@@ -38,7 +38,7 @@ fn aec<T: Float>(c: &mut Criterion, name: &str, integrator: Integrator) {
     );
 }
 
-fn pi<T: Float>(c: &mut Criterion, name: &str) {
+fn pi<T: Float>(c: &mut Bench, name: &str) {
     let j = T::of(0.0022);
     let config = PiConfig::new(PiParams {
         kp: j * T::of(50.0),
@@ -64,7 +64,7 @@ fn pi<T: Float>(c: &mut Criterion, name: &str) {
     });
 }
 
-fn friction_feedforward<T: Float>(c: &mut Criterion, name: &str) {
+fn friction_feedforward<T: Float>(c: &mut Bench, name: &str) {
     let config = FrictionFeedforwardConfig::new(FrictionFeedforwardParams {
         model: LuGreParams::<T>::table_i(),
         sample_time: T::of(1e-3),
@@ -93,7 +93,7 @@ fn friction_feedforward<T: Float>(c: &mut Criterion, name: &str) {
     });
 }
 
-fn benches(c: &mut Criterion) {
+fn benches(c: &mut Bench) {
     aec::<f32>(c, "aec_update_f32", Integrator::ExponentialTrapezoid);
     aec::<f64>(c, "aec_update_f64", Integrator::ExponentialTrapezoid);
     aec::<f32>(c, "aec_update_rk4_f32", Integrator::Rk4);
@@ -104,5 +104,9 @@ fn benches(c: &mut Criterion) {
     friction_feedforward::<f64>(c, "friction_feedforward_update_f64");
 }
 
-criterion_group!(compensators, benches);
+criterion_group! {
+    name = compensators;
+    config = common::criterion();
+    targets = benches
+}
 criterion_main!(compensators);

@@ -286,12 +286,16 @@ pub enum Integrator {
 
 /// `x(t + dt) = Φ x(t) + G0 f(t) + G1 f(t + dt)`: the exact solution over one substep of
 /// `dx/dt = A x + f` for `x = (v̂, ẑ1)`, `A = [[−k0/J, 1/J], [−k1, 0]]` and a forcing `f`
-/// linear in time.
+/// linear in time, with `f = ((u + k0 v)/J, k1 v + s k1 (v − v_d) + n)`, `n = v θ̂ ẑ2`,
+/// expanded: row `i` of the flow is
+/// `Φ_i x + k_i · (u, v0, v1, n0, n1) + s m_i · (v0 − v_d0, v1 − v_d1)`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct LinearFlow<T> {
     phi: [[T; 2]; 2],
-    g0: [[T; 2]; 2],
-    g1: [[T; 2]; 2],
+    rows: [[T; 5]; 2],
+    mode_rows: [[T; 2]; 2],
+    half_dt: T,
+    two_c_over_dt: T,
 }
 
 /// At most this many sample intervals are integrated at once after refused samples; the
@@ -465,7 +469,13 @@ impl<T: Float> AecConfig<T> {
             dt,
             reversal: None,
             integrator: Integrator::default(),
-            linear: LinearFlow::new(inertia.as_f64(), k0.as_f64(), k1.as_f64(), dt.as_f64()),
+            linear: LinearFlow::new(
+                inertia.as_f64(),
+                k0.as_f64(),
+                k1.as_f64(),
+                gamma.as_f64(),
+                dt.as_f64(),
+            ),
             plausibility: Plausibility::finite_only(),
             theta_range: (T::neg_infinity(), T::infinity()),
             command_lead: T::zero(),
@@ -735,10 +745,11 @@ impl<T: Float> AecConfig<T> {
         };
         let (v0, vd0) = (state.last_velocity, state.last_reference);
         let u = state.last_command;
+        let compensating = state.last_mode == Mode::Compensator;
         let s: T = state.last_mode.s();
         match self.integrator {
             Integrator::ExponentialTrapezoid if intervals == 1 && self.params.substeps == 1 => {
-                self.exponential_trapezoid(q, [v0, v1], [vd0, vd1], u, s, held)
+                self.exponential_trapezoid(q, [v0, v1], [vd0, vd1], u, compensating, held)
             }
             Integrator::ExponentialTrapezoid => {
                 let m = self.params.substeps * intervals;
@@ -753,7 +764,7 @@ impl<T: Float> AecConfig<T> {
                         let f = T::of(f64::from(j));
                         (v0 + dv * f, vd0 + dvd * f)
                     };
-                    q = self.exponential_trapezoid(q, [w, w1], [r, r1], u, s, held);
+                    q = self.exponential_trapezoid(q, [w, w1], [r, r1], u, compensating, held);
                     (w, r) = (w1, r1);
                 }
                 q
@@ -771,19 +782,11 @@ impl<T: Float> AecConfig<T> {
         w: [T; 2],
         r: [T; 2],
         u: T,
-        s: T,
+        compensating: bool,
         held: Option<T>,
     ) -> ObserverStates<T> {
-        let AecParams {
-            inertia,
-            k0,
-            k1,
-            gamma,
-            ..
-        } = self.params;
-        let dt = self.dt;
-        let half = T::of(0.5);
-        let c = self.c;
+        let flow = &self.linear;
+        let (dt, half_dt, c, gamma) = (self.dt, flow.half_dt, self.c, self.params.gamma);
         let [w0, w1] = w;
         let ObserverStates {
             v_hat,
@@ -794,36 +797,37 @@ impl<T: Float> AecConfig<T> {
         // θ̂ = φ̂ + c v² ẑ2 moves slowly: along the interpolated velocity (slope
         // w' = (w1 − w0)/dt) and with dẑ2/dt = −v ẑ1, (25) and (30) give
         // dθ̂/dt = −γ v ẑ2 (ẑ1 + u) + 2 c v w' ẑ2, free of the v³ terms that make φ̂ fast.
-        let slope2 = (c + c) * (w1 - w0) / dt;
+        let slope2 = flow.two_c_over_dt * (w1 - w0);
         let theta_rate = |w: T, z1: T, z2: T| w * z2 * (slope2 - gamma * (z1 + u));
-        let th0 = held.unwrap_or_else(|| phi + c * w0 * w0 * z2);
-        let dth0 = match held {
-            Some(_) => T::zero(),
-            None => theta_rate(w0, z1, z2),
+        let (th0, dth0) = match held {
+            Some(theta) => (theta, T::zero()),
+            None => (phi + c * w0 * w0 * z2, theta_rate(w0, z1, z2)),
         };
         // Euler predictor of ẑ2 and θ̂ at the end, for the coupling term v θ̂ ẑ2 of (28).
         let z2p = z2 - dt * w0 * z1;
         let th1 = th0 + dt * dth0;
-        // The forcing of the linear pair at both ends: f = ((u + k0 v)/J, k1 v − s k1 (v_d − v) + v θ̂ ẑ2).
-        let fv0 = (u + k0 * w0) / inertia;
-        let fv1 = (u + k0 * w1) / inertia;
-        let fz0 = k1 * w0 - s * k1 * (r[0] - w0) + w0 * th0 * z2;
-        let fz1 = k1 * w1 - s * k1 * (r[1] - w1) + w1 * th1 * z2p;
-        let LinearFlow { phi: f, g0, g1 } = self.linear;
-        let v_new = f[0][0] * v_hat
-            + f[0][1] * z1
-            + (g0[0][0] * fv0 + g0[0][1] * fz0)
-            + (g1[0][0] * fv1 + g1[0][1] * fz1);
-        let z1_new = f[1][0] * v_hat
-            + f[1][1] * z1
-            + (g0[1][0] * fv0 + g0[1][1] * fz0)
-            + (g1[1][0] * fv1 + g1[1][1] * fz1);
+        let (n0, n1) = (w0 * th0 * z2, w1 * th1 * z2p);
+        // The exact flow of the linear pair, its forcing expanded (LinearFlow::new).
+        let (e0, e1) = (w0 - r[0], w1 - r[1]);
+        let pair = |i: usize| {
+            let k = &flow.rows[i];
+            let base = (flow.phi[i][0] * v_hat + flow.phi[i][1] * z1 + k[0] * u)
+                + (k[1] * w0 + k[2] * w1)
+                + (k[3] * n0 + k[4] * n1);
+            if compensating {
+                let m = &flow.mode_rows[i];
+                base + (m[0] * e0 + m[1] * e1)
+            } else {
+                base
+            }
+        };
+        let (v_new, z1_new) = (pair(0), pair(1));
         // (29) and θ̂ by the trapezoidal rule; φ̂ back from θ̂ by (25).
-        let z2_new = z2 - half * dt * (w0 * z1 + w1 * z1_new);
+        let z2_new = z2 - half_dt * (w0 * z1 + w1 * z1_new);
         let phi_new = match held {
             Some(_) => phi,
             None => {
-                let theta = th0 + half * dt * (dth0 + theta_rate(w1, z1_new, z2_new));
+                let theta = th0 + half_dt * (dth0 + theta_rate(w1, z1_new, z2_new));
                 theta - c * w1 * w1 * z2_new
             }
         };
@@ -882,8 +886,9 @@ impl<T: Float> AecConfig<T> {
 impl<T: Float> LinearFlow<T> {
     /// `Φ`, `G0`, `G1` over `dt`, computed in f64 from the matrix exponential of the
     /// augmented system `d/dt (x, p, q) = (A x + p, q, 0)`, whose flow over `dt` is
-    /// `[[Φ, Γ0, Γq], [0, I, dt I], [0, 0, I]]`; then `G1 = Γq/dt`, `G0 = Γ0 − G1`.
-    fn new(inertia: f64, k0: f64, k1: f64, dt: f64) -> Self {
+    /// `[[Φ, Γ0, Γq], [0, I, dt I], [0, 0, I]]`; then `G1 = Γq/dt`, `G0 = Γ0 − G1`, and
+    /// the forcing expanded into the rows.
+    fn new(inertia: f64, k0: f64, k1: f64, gamma: f64, dt: f64) -> Self {
         let mut e = [[0.0f64; 6]; 6];
         e[0][0] = -k0 / inertia;
         e[0][1] = 1.0 / inertia;
@@ -898,20 +903,30 @@ impl<T: Float> LinearFlow<T> {
             }
         }
         let x = expm(&e);
-        let mut out = Self {
-            phi: [[T::zero(); 2]; 2],
-            g0: [[T::zero(); 2]; 2],
-            g1: [[T::zero(); 2]; 2],
-        };
+        let mut rows = [[T::zero(); 5]; 2];
+        let mut mode_rows = [[T::zero(); 2]; 2];
+        let mut phi = [[T::zero(); 2]; 2];
         for i in 0..2 {
-            for j in 0..2 {
-                let g1 = x[i][4 + j] / dt;
-                out.phi[i][j] = T::of(x[i][j]);
-                out.g1[i][j] = T::of(g1);
-                out.g0[i][j] = T::of(x[i][2 + j] - g1);
-            }
+            phi[i] = [T::of(x[i][0]), T::of(x[i][1])];
+            let g1 = [x[i][4] / dt, x[i][5] / dt];
+            let g0 = [x[i][2] - g1[0], x[i][3] - g1[1]];
+            rows[i] = [
+                (g0[0] + g1[0]) / inertia,
+                g0[0] * k0 / inertia + g0[1] * k1,
+                g1[0] * k0 / inertia + g1[1] * k1,
+                g0[1],
+                g1[1],
+            ]
+            .map(T::of);
+            mode_rows[i] = [k1 * g0[1], k1 * g1[1]].map(T::of);
         }
-        out
+        Self {
+            phi,
+            rows,
+            mode_rows,
+            half_dt: T::of(0.5 * dt),
+            two_c_over_dt: T::of(inertia * gamma / dt),
+        }
     }
 }
 

@@ -247,8 +247,7 @@ impl<T: Float> Plausibility<T> {
         }
         if state.primed && p.max_rate < T::infinity() {
             let allowed = p.max_rate * (state.elapsed + dt);
-            // `!(a <= b)`: a NaN allowance (never, with validated parameters) refuses.
-            if !((x - state.last_good).abs() <= allowed) {
+            if (x - state.last_good).abs() > allowed {
                 return Some(FaultKind::Jump);
             }
         }
@@ -275,9 +274,11 @@ pub const fn fault_signals(flag: &'static str, count: &'static str) -> [Signal; 
 /// The fault signals of a single compensator: `fault` and `faults`.
 pub const FAULT_SIGNALS: [Signal; 2] = fault_signals("fault", "faults");
 
-/// Whether every value is finite.
+/// Whether every value is finite, without a branch per value: `0 · x` is (±)0 for a
+/// finite `x` and NaN for NaN or ±∞, and a sum of zeros is 0 while any NaN makes it NaN.
+#[inline]
 pub(crate) fn all_finite<T: Float, const N: usize>(values: [T; N]) -> bool {
-    values.iter().all(|v| v.is_finite())
+    values.iter().fold(T::zero(), |acc, &v| acc + T::zero() * v) == T::zero()
 }
 
 #[cfg(test)]
@@ -347,6 +348,18 @@ mod tests {
     fn classifies_each_fault_in_f32_and_f64() {
         classifies::<f32>();
         classifies::<f64>();
+    }
+
+    #[test]
+    fn all_finite_tells_every_non_finite_value() {
+        assert!(all_finite([1.0f64, -1e308, 0.0, f64::MIN_POSITIVE]));
+        assert!(all_finite::<f32, 0>([]));
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            assert!(!all_finite([1.0, bad, 2.0]), "{bad}");
+            assert!(!all_finite([bad as f32]), "{bad}");
+        }
+        // Opposite infinities do not cancel.
+        assert!(!all_finite([f64::INFINITY, f64::NEG_INFINITY]));
     }
 
     #[test]

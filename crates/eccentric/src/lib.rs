@@ -327,7 +327,9 @@ pub(crate) mod testing {
         let scale = clean[end..].iter().fold(0.0f64, |m, u| m.max(u.abs()));
         let mut recovery = 0;
         for k in (end..n).rev() {
-            if !((faulty[k] - clean[k]).abs() <= 0.01 * scale) {
+            // A NaN difference is a failure too.
+            let gap = (faulty[k] - clean[k]).abs();
+            if gap.is_nan() || gap > 0.01 * scale {
                 recovery = if k + 1 == n { usize::MAX } else { k + 1 - end };
                 break;
             }

@@ -310,13 +310,21 @@ mod tests {
         .unwrap();
         let mut adapted = Adapted::new(config, PiState::default());
         let mut state = PiState::default();
-        let mut out = [0.0; 2];
+        let mut out = [0.0; 4];
         for k in 0..300 {
             let s = sample(k as f64 * 1e-3, 20.0, 19.0 + 0.01 * k as f64);
             let want = config.update(&mut state, VelocityInput::from_sample(&s));
             assert_eq!(adapted.update(&s).to_bits(), want.to_bits());
             adapted.telemetry(&mut out);
-            assert_eq!(out, [state.integral, f64::from(u8::from(state.saturated))]);
+            assert_eq!(
+                out,
+                [
+                    state.integral,
+                    f64::from(u8::from(state.saturated)),
+                    f64::from(u8::from(state.fault.active)),
+                    f64::from(state.fault.count)
+                ]
+            );
         }
     }
 }

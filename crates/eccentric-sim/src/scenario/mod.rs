@@ -109,6 +109,10 @@ pub struct ControllerSpec {
 
 /// The compensator types a scenario can name.
 #[derive(Debug, Clone)]
+#[allow(
+    clippy::large_enum_variant,
+    reason = "built once per scenario, never in a loop; the core's AEC configuration holds its precomputed flow by value (no_std, Copy)"
+)]
 pub enum ControllerKind {
     /// The adaptive eccentricity compensator.
     Aec {

@@ -6,6 +6,55 @@ use eccentric::afc::{AfcConfig, AfcParams, Algorithm};
 use eccentric::filter::{StateSpaceFilter, StateSpaceParams};
 use eccentric::{Compensator, Float, Measurement, Mode, Setpoint, VelocityInput};
 
+/// Criterion's measurement by the CPU time of the benchmarking thread
+/// (`CLOCK_THREAD_CPUTIME_ID`, through the `cpu-time` crate) instead of the wall clock:
+/// the build machine is shared, and time during which another process holds the core
+/// is not the update's. What remains of the load (caches, frequency) still shows.
+pub struct ThreadCpuTime {
+    wall: criterion::measurement::WallTime,
+}
+
+impl Default for ThreadCpuTime {
+    fn default() -> Self {
+        Self {
+            wall: criterion::measurement::WallTime,
+        }
+    }
+}
+
+impl criterion::measurement::Measurement for ThreadCpuTime {
+    type Intermediate = cpu_time::ThreadTime;
+    type Value = std::time::Duration;
+
+    fn start(&self) -> Self::Intermediate {
+        cpu_time::ThreadTime::now()
+    }
+    fn end(&self, i: Self::Intermediate) -> Self::Value {
+        i.elapsed()
+    }
+    fn add(&self, v1: &Self::Value, v2: &Self::Value) -> Self::Value {
+        *v1 + *v2
+    }
+    fn zero(&self) -> Self::Value {
+        std::time::Duration::ZERO
+    }
+    fn to_f64(&self, value: &Self::Value) -> f64 {
+        value.as_nanos() as f64
+    }
+    fn formatter(&self) -> &dyn criterion::measurement::ValueFormatter {
+        // The same units as the wall clock's (ns, µs, …).
+        criterion::measurement::Measurement::formatter(&self.wall)
+    }
+}
+
+/// The criterion of the benchmarks: CPU time.
+pub type Bench = criterion::Criterion<ThreadCpuTime>;
+
+/// A criterion measuring CPU time.
+pub fn criterion() -> Bench {
+    criterion::Criterion::default().with_measurement(ThreadCpuTime::default())
+}
+
 /// `n` samples of the AEC in closed loop on the paper's rigid plant
 /// `J dv/dt = u + 0.1 cos(0.2 x)` (integrated in f64 by 10 Euler substeps a sample),
 /// tracking `20 cos(1.5 t)`, recorded after `warm` samples: the state at the start of
