@@ -21,6 +21,11 @@
 //!   Cai: sampled every `Δθ` of rotation, an input–output linearising inner loop and a
 //!   two-degree-of-freedom repetitive outer loop that cancels a disturbance periodic in
 //!   the shaft angle at any speed.
+//! * [`fault`] — the plausibility check and fault record every compensator uses to refuse
+//!   a NaN, infinite or implausible sample (holding its command, leaving its states
+//!   alone) and to return to normal by itself.
+//! * [`position`] — encoder counts to a wrapped angle and a velocity by count difference,
+//!   and an integer angle trigger: what a caller needs to run for hours in `f32`.
 //!
 //! Everything here is `no_std`, allocation-free and generic over `f32` and `f64`
 //! (through [`Float`]). Each compensator is split, as in quartiq's `idsp`, into an

@@ -256,6 +256,9 @@ mod tests {
         let exact_fired = total * u64::from(l) / u64::from(n);
         assert_eq!(state.fired, exact_fired, "the integer trigger is exact");
         let drift = (fired32 as f64 - exact_fired as f64) / exact_fired as f64;
+        std::println!(
+            "10 h: {exact_fired} samples due, the f32 threshold fired {fired32} ({drift:+.4})"
+        );
         assert!(drift.abs() > 0.03, "the f32 threshold drifts: {drift}");
     }
 }
