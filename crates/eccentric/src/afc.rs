@@ -142,6 +142,7 @@
 //! capped at about `1/h` by the sampling.
 
 use crate::compensator::{AfcInput, Compensator, Signal, Split, Trigger};
+use crate::fault::{FAULT_SIGNALS, FaultKind, FaultState, Plausibility, all_finite};
 use crate::filter::StateSpaceFilter;
 use crate::validate::{non_negative, positive};
 use crate::{ConfigError, Float};
@@ -181,6 +182,12 @@ pub struct AfcConfig<T, const N: usize> {
     params: AfcParams<T, N>,
     /// `g h`.
     gh: T,
+    /// The check of the measured output.
+    plausibility: Plausibility<T>,
+    /// The radius `R` of the ball `‖θ‖ ≤ R` that `θ` is projected onto (∞: none).
+    theta_bound: T,
+    /// The leakage `σ` (1/s) and its factor over one sample, `e^{−σh}`.
+    leakage: (T, T),
 }
 
 /// The state of the compensator in the parameter form (eqs. (7)–(9)).
@@ -207,11 +214,13 @@ pub struct AfcState<T, const N: usize> {
     pub command: T,
     /// The frequency `ω_d` of the last sample (rad/s).
     pub frequency: T,
+    /// Refused samples (see [`crate::fault`]).
+    pub fault: FaultState<T>,
 }
 
 /// The parameter form's telemetry, in the order [`Compensator::telemetry`] reports it.
 /// (`ū` is the law's output, the command before any prefilter, eq. (9).)
-pub const AFC_SIGNALS: [Signal; 8] = [
+pub const AFC_SIGNALS: [Signal; 10] = [
     Signal::new("theta_c", "-", "θ_c"),
     Signal::new("theta_s", "-", "θ_s"),
     Signal::new("adaptation_error", "-", "error adapted on (e_a or y)"),
@@ -220,6 +229,8 @@ pub const AFC_SIGNALS: [Signal; 8] = [
     Signal::new("estimate", "-", "P̂[ū]"),
     Signal::new("u_bar", "-", "law output ū"),
     Signal::new("omega_d", "rad/s", "disturbance frequency ω_d"),
+    FAULT_SIGNALS[0],
+    FAULT_SIGNALS[1],
 ];
 
 impl<T: Float, const N: usize> AfcState<T, N> {
@@ -236,6 +247,7 @@ impl<T: Float, const N: usize> AfcState<T, N> {
             step: T::zero(),
             command: T::zero(),
             frequency: T::zero(),
+            fault: FaultState::new(),
         }
     }
 }
@@ -273,10 +285,12 @@ pub struct LtvState<T, const N: usize> {
     pub last_phase: T,
     /// False until the first sample (which has no phase increment to rotate by).
     pub primed: bool,
+    /// Refused samples (see [`crate::fault`]).
+    pub fault: FaultState<T>,
 }
 
 /// The LTV form's telemetry, in the order [`Compensator::telemetry`] reports it.
-pub const LTV_SIGNALS: [Signal; 9] = [
+pub const LTV_SIGNALS: [Signal; 11] = [
     Signal::new("theta_c", "-", "θ_c = (Rᵀx_c)_1"),
     Signal::new("theta_s", "-", "θ_s = (Rᵀx_c)_2"),
     Signal::new("adaptation_error", "-", "error adapted on (e_a or y)"),
@@ -286,6 +300,8 @@ pub const LTV_SIGNALS: [Signal; 9] = [
     Signal::new("b_2", "-", "B = R w_F, 2"),
     Signal::new("u_bar", "-", "law output ū"),
     Signal::new("omega_d", "rad/s", "disturbance frequency ω_d"),
+    FAULT_SIGNALS[0],
+    FAULT_SIGNALS[1],
 ];
 
 impl<T: Float, const N: usize> LtvState<T, N> {
@@ -304,6 +320,7 @@ impl<T: Float, const N: usize> LtvState<T, N> {
             frequency: T::zero(),
             last_phase: T::zero(),
             primed: false,
+            fault: FaultState::new(),
         }
     }
 
@@ -366,7 +383,97 @@ impl<T: Float, const N: usize> AfcConfig<T, N> {
         if !gh.is_finite() {
             return Err(ConfigError::NotFinite { field: "gain" });
         }
-        Ok(Self { params, gh })
+        Ok(Self {
+            params,
+            gh,
+            plausibility: Plausibility::finite_only(),
+            theta_bound: T::infinity(),
+            leakage: (T::zero(), T::one()),
+        })
+    }
+
+    /// This configuration with the measured output checked by `plausibility` (see
+    /// [`crate::fault`]); by default only a non-finite output is refused.
+    pub fn with_plausibility(self, plausibility: Plausibility<T>) -> Self {
+        Self {
+            plausibility,
+            ..self
+        }
+    }
+
+    /// The plausibility check of the measured output.
+    pub fn plausibility(&self) -> &Plausibility<T> {
+        &self.plausibility
+    }
+
+    /// This configuration with `θ` projected onto the ball `‖θ‖ ≤ bound` after every
+    /// adaptation step (see the module docs). Positive (infinity: none), else a
+    /// [`ConfigError`] on `theta_bound`.
+    pub fn with_theta_bound(self, bound: T) -> Result<Self, ConfigError> {
+        if bound.is_nan() {
+            return Err(ConfigError::NotFinite {
+                field: "theta_bound",
+            });
+        }
+        if bound <= T::zero() {
+            return Err(ConfigError::NotPositive {
+                field: "theta_bound",
+            });
+        }
+        Ok(Self {
+            theta_bound: bound,
+            ..self
+        })
+    }
+
+    /// The bound on `‖θ‖` (∞ unless set).
+    pub fn theta_bound(&self) -> T {
+        self.theta_bound
+    }
+
+    /// This configuration with the leakage (σ-modification) `dθ/dt = … − σ θ`, `σ` in
+    /// 1/s (see the module docs). Finite and not negative, else a [`ConfigError`] on
+    /// `leakage`.
+    pub fn with_leakage(self, sigma: T) -> Result<Self, ConfigError> {
+        let sigma = non_negative("leakage", sigma)?;
+        Ok(Self {
+            leakage: (sigma, (-sigma * self.params.sample_time).exp()),
+            ..self
+        })
+    }
+
+    /// The leakage `σ` (1/s); 0 unless set.
+    pub fn leakage(&self) -> T {
+        self.leakage.0
+    }
+
+    /// Refuses a sample whose output is implausible or whose phase or frequency is not
+    /// finite; `None` if it is acceptable.
+    fn refuse(&self, fault: &FaultState<T>, input: &AfcInput<T>) -> Option<FaultKind> {
+        if !all_finite([input.phase, input.frequency]) {
+            return Some(FaultKind::NotFinite);
+        }
+        self.plausibility
+            .check(fault, input.output, self.params.sample_time)
+    }
+
+    /// The bounded adaptation: the leakage over one sample, then the projection onto
+    /// the ball `‖x‖ ≤ R` (for `θ`, or for `x_c = R(α)θ`, which has the same norm).
+    fn bound(&self, x: [T; 2]) -> [T; 2] {
+        let (sigma, factor) = self.leakage;
+        let x = if sigma > T::zero() {
+            [x[0] * factor, x[1] * factor]
+        } else {
+            x
+        };
+        let r = self.theta_bound;
+        let norm2 = x[0] * x[0] + x[1] * x[1];
+        if norm2 > r * r {
+            let scale = r / norm2.sqrt();
+            [x[0] * scale, x[1] * scale]
+        } else {
+            x
+        }
     }
 
     /// The validated parameters.
@@ -418,6 +525,11 @@ impl<T: Float, const N: usize> Compensator<T> for AfcConfig<T, N> {
     type State = AfcState<T, N>;
 
     fn update(&self, state: &mut AfcState<T, N>, input: AfcInput<T>) -> T {
+        let h = self.params.sample_time;
+        if let Some(kind) = self.refuse(&state.fault, &input) {
+            state.fault.reject(kind, h);
+            return state.command;
+        }
         let AfcInput {
             output,
             phase,
@@ -432,15 +544,19 @@ impl<T: Float, const N: usize> Compensator<T> for AfcConfig<T, N> {
             Algorithm::Gradient => output,
         };
         let kappa = self.step_size(wf[0] * wf[0] + wf[1] * wf[1]);
-        let theta = [th_c - kappa * wf[0] * error, th_s - kappa * wf[1] * error];
+        let theta = self.bound([th_c - kappa * wf[0] * error, th_s - kappa * wf[1] * error]);
         let (sl, cl) = (phase + frequency * self.params.command_lead).sin_cos();
         let u = cl * theta[0] + sl * theta[1];
-        self.advance_filters(
-            &mut state.regressor_states,
-            &mut state.command_state,
-            u,
-            [c, s],
-        );
+        let mut xi = state.regressor_states;
+        let mut xu = state.command_state;
+        self.advance_filters(&mut xi, &mut xu, u, [c, s]);
+        let filters_finite = xi.iter().flatten().chain(&xu).all(|x| x.is_finite());
+        if !(filters_finite && all_finite([theta[0], theta[1], error, u])) {
+            state.fault.reject(FaultKind::Result, h);
+            return state.command;
+        }
+        state.regressor_states = xi;
+        state.command_state = xu;
         state.theta = theta;
         state.filtered_regressor = wf;
         state.estimate = estimate;
@@ -448,6 +564,7 @@ impl<T: Float, const N: usize> Compensator<T> for AfcConfig<T, N> {
         state.step = kappa;
         state.command = u;
         state.frequency = frequency;
+        state.fault.accept(output);
         u
     }
 
@@ -465,6 +582,8 @@ impl<T: Float, const N: usize> Compensator<T> for AfcConfig<T, N> {
             state.estimate,
             state.command,
             state.frequency,
+            state.fault.flag(),
+            state.fault.count_value(),
         ];
         for (signal, value) in AFC_SIGNALS.iter().zip(values) {
             sink(signal, value);
@@ -506,15 +625,20 @@ impl<T: Float, const N: usize> Compensator<T> for LtvConfig<T, N> {
     type State = LtvState<T, N>;
 
     fn update(&self, state: &mut LtvState<T, N>, input: AfcInput<T>) -> T {
+        let this = &self.config;
+        let h = this.params.sample_time;
+        if let Some(kind) = this.refuse(&state.fault, &input) {
+            state.fault.reject(kind, h);
+            return state.command;
+        }
         let AfcInput {
             output,
             phase,
             frequency,
         } = input;
-        let this = &self.config;
         // The internal model over the last interval: x_c ← Φ(t_k, t_{k−1}) x_c.
         // At the first sample, x_c = R(α_0) θ(0) instead.
-        state.x_c = if state.primed {
+        let x_c = if state.primed {
             transition(wrap(phase - state.last_phase), state.x_c)
         } else {
             rotate_r(phase, state.theta0)
@@ -523,7 +647,7 @@ impl<T: Float, const N: usize> Compensator<T> for LtvConfig<T, N> {
         let (wf, estimate) =
             this.filter_outputs(&state.regressor_states, &state.command_state, [c, s]);
         let b = rotate_r(phase, wf);
-        let [x1, x2] = state.x_c;
+        let [x1, x2] = x_c;
         let (input, error) = match this.params.algorithm {
             Algorithm::AugmentedError => {
                 let v = output - estimate;
@@ -532,15 +656,20 @@ impl<T: Float, const N: usize> Compensator<T> for LtvConfig<T, N> {
             Algorithm::Gradient => (output, output),
         };
         let kappa = this.step_size(b[0] * b[0] + b[1] * b[1]);
-        state.x_c = [x1 - kappa * b[0] * error, x2 - kappa * b[1] * error];
+        let x_c = this.bound([x1 - kappa * b[0] * error, x2 - kappa * b[1] * error]);
         // u = [0 1] Φ(ω ℓ) x_c: the internal model's output a lead ahead.
-        let u = transition(frequency * this.params.command_lead, state.x_c)[1];
-        this.advance_filters(
-            &mut state.regressor_states,
-            &mut state.command_state,
-            u,
-            [c, s],
-        );
+        let u = transition(frequency * this.params.command_lead, x_c)[1];
+        let mut xi = state.regressor_states;
+        let mut xu = state.command_state;
+        this.advance_filters(&mut xi, &mut xu, u, [c, s]);
+        let filters_finite = xi.iter().flatten().chain(&xu).all(|x| x.is_finite());
+        if !(filters_finite && all_finite([x_c[0], x_c[1], error, u])) {
+            state.fault.reject(FaultKind::Result, h);
+            return state.command;
+        }
+        state.x_c = x_c;
+        state.regressor_states = xi;
+        state.command_state = xu;
         state.b = b;
         state.input = input;
         state.error = error;
@@ -548,6 +677,7 @@ impl<T: Float, const N: usize> Compensator<T> for LtvConfig<T, N> {
         state.frequency = frequency;
         state.last_phase = phase;
         state.primed = true;
+        state.fault.accept(output);
         u
     }
 
@@ -567,6 +697,8 @@ impl<T: Float, const N: usize> Compensator<T> for LtvConfig<T, N> {
             state.b[1],
             state.command,
             state.frequency,
+            state.fault.flag(),
+            state.fault.count_value(),
         ];
         for (signal, value) in LTV_SIGNALS.iter().zip(values) {
             sink(signal, value);
@@ -669,6 +801,7 @@ mod tests {
     /// A discrete plant that agrees with the models: `y_k = G[u]_k − F[w]_kᵀθ*`, with
     /// `G` the command model driven by the held command and `F` the regressor model
     /// driven by the regressor (the disturbance `wᵀθ*` enters like `−u`, as in (6)).
+    #[derive(Clone)]
     struct ExactPlant<T: Float> {
         g: StateSpaceFilter<T, 2>,
         f: StateSpaceFilter<T, 2>,
@@ -1010,6 +1143,8 @@ mod tests {
             s.estimate,
             u,
             20.0,
+            0.0,
+            0.0,
         ];
         assert_eq!(got.len(), AFC_SIGNALS.len());
         for ((signal, v), (declared, w)) in got.iter().zip(AFC_SIGNALS.iter().zip(want)) {
@@ -1028,5 +1163,186 @@ mod tests {
         assert_eq!(names, declared);
         assert_eq!(values[7], ub);
         assert_eq!(values[8], 20.0);
+    }
+
+    /// The AFC of the robustness tests: the output's plausible range ±100 with at most
+    /// 5000 per second (the exact plant's output moves by at most about 1.2 a sample), and
+    /// `‖θ‖ ≤ 10` (the disturbance here has `‖θ*‖ = 0.85`).
+    fn robust<T: Float>(alg: Algorithm) -> AfcConfig<T, 2> {
+        let check = crate::fault::Plausibility::new(crate::fault::PlausibilityParams {
+            min: T::of(-100.0),
+            max: T::of(100.0),
+            max_rate: T::of(5000.0),
+        })
+        .unwrap();
+        config::<T>(100.0, alg)
+            .with_plausibility(check)
+            .with_theta_bound(T::of(10.0))
+            .unwrap()
+    }
+
+    /// The closed loop on the exact plant, `θ* = (0.8, −0.3)` at 20 rad/s, from θ = θ*,
+    /// with the outputs of samples `first…` corrupted, for either form.
+    fn recovery<T: Float, C>(
+        c: &C,
+        state: C::State,
+        first: usize,
+        faults: &[crate::testing::Corruption],
+    ) -> crate::testing::Recovery
+    where
+        C: Compensator<T, Input = AfcInput<T>>,
+        C::State: Clone,
+    {
+        #[derive(Clone)]
+        struct Loop<T: Float>(ExactPlant<T>, usize);
+        let alpha = |k: usize| 20.0 * k as f64 * H;
+        crate::testing::fault_recovery(
+            c,
+            state,
+            Loop(ExactPlant::<T>::new([0.8, -0.3]), 0),
+            |p: &Loop<T>, k| {
+                AfcInput::new(p.0.output(alpha(k)), T::of(wrap(alpha(k))), T::of(20.0))
+            },
+            |input, corruption, before| AfcInput {
+                output: T::of(corruption.apply(input.output.as_f64(), before.output.as_f64())),
+                ..input
+            },
+            |p, u| {
+                p.0.advance(alpha(p.1), u);
+                p.1 += 1;
+            },
+            4000,
+            first,
+            faults,
+        )
+    }
+
+    fn both_forms<T: Float>(
+        c: AfcConfig<T, 2>,
+        first: usize,
+        faults: &[crate::testing::Corruption],
+    ) -> [crate::testing::Recovery; 2] {
+        let theta = [T::of(0.8), T::of(-0.3)];
+        [
+            recovery(&c, AfcState::new(theta), first, faults),
+            recovery(&LtvConfig::new(c), LtvState::new(theta), first, faults),
+        ]
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(12))]
+        /// Any output at all, both forms, f32 and f64, default and robust: every command
+        /// is finite.
+        #[test]
+        fn every_command_is_finite_whatever_the_output(
+            (first, faults) in crate::testing::burst(500..1500, 80, crate::testing::anything()),
+        ) {
+            let alg = Algorithm::AugmentedError;
+            for r in both_forms(config::<f64>(100.0, alg), first, &faults)
+                .into_iter()
+                .chain(both_forms(config::<f32>(100.0, alg), first, &faults))
+                .chain(both_forms(robust::<f64>(alg), first, &faults))
+                .chain(both_forms(robust::<f32>(alg), first, &faults))
+            {
+                prop_assert!(r.finite, "{r:?}");
+            }
+        }
+
+        /// Faults the check tells and errors it cannot: both forms, f32 and f64, back
+        /// within 1 % of the fault-free command within 0.5 s.
+        #[test]
+        fn recovers_from_any_fault_burst(
+            (first, faults) in crate::testing::burst(
+                1000..2000, 20, crate::testing::recoverable(150.0, 100.0, 0.01)),
+        ) {
+            let alg = Algorithm::AugmentedError;
+            for r in both_forms(robust::<f64>(alg), first, &faults)
+                .into_iter()
+                .chain(both_forms(robust::<f32>(alg), first, &faults))
+            {
+                prop_assert!(r.finite && r.recovery <= 500, "{r:?}");
+            }
+        }
+    }
+
+    /// Issue 11: after one output of 10³⁰ the parameters stayed near 2.8e28 for good.
+    /// Refused by a range; accepted but projected onto the ball, or leaked, θ returns.
+    #[test]
+    fn a_huge_output_no_longer_ruins_theta() {
+        let run = |c: &AfcConfig<f64, 2>| {
+            let mut plant = ExactPlant::<f64>::new([0.8, -0.3]);
+            let mut s = AfcState::<f64, 2>::new([0.8, -0.3]);
+            let mut peak: f64 = 0.0;
+            for k in 0..20_000 {
+                let a = 20.0 * k as f64 * H;
+                let y = if k == 1000 { 1e30 } else { plant.output(a) };
+                let u = c.update(&mut s, AfcInput::new(y, a, 20.0));
+                plant.advance(a, u);
+                peak = peak.max(s.theta[0].hypot(s.theta[1]));
+            }
+            ((s.theta[0] - 0.8).hypot(s.theta[1] + 0.3), peak)
+        };
+        let alg = Algorithm::AugmentedError;
+        let (err, peak) = run(&config(100.0, alg));
+        assert!(err > 1e20 && peak > 1e20, "unprotected: {err}");
+        let (err, _) = run(&robust(alg));
+        assert!(err < 1e-6, "refused: {err}");
+        let bounded = config(100.0, alg).with_theta_bound(10.0).unwrap();
+        let (err, peak) = run(&bounded);
+        // Back at the rate of the law (Lemma 1 holds through the projection).
+        assert!(
+            err < 1e-2 && peak <= 10.0 + 1e-12,
+            "projected: {err} {peak}"
+        );
+        // Leakage alone decays θ like e^{−σt}: from 2.8e28 that takes ln(2.8e28)/σ = 13 s
+        // at σ = 5 1/s, and leaves the bias of the leakage (a shrunk θ*).
+        let leaky = config(100.0, alg).with_leakage(5.0).unwrap();
+        let (err, _) = run(&leaky);
+        assert!(err < 0.5, "leakage: {err}");
+    }
+
+    /// Leakage trades the exactness of Lemma 1 for boundedness: at a constant frequency
+    /// the parameters settle at θ* shrunk by about ρ/(ρ + σ), ρ the averaged rate
+    /// g|P̂(jω)|²/2 of the law.
+    #[test]
+    fn leakage_shrinks_the_parameters_as_averaging_predicts() {
+        let (omega, gain, sigma) = (15.0, 0.2, 0.5);
+        let c = config::<f64>(gain, Algorithm::AugmentedError)
+            .with_leakage(sigma)
+            .unwrap();
+        let mut plant = ExactPlant::<f64>::new([1.0, 0.0]);
+        let mut s = AfcState::<f64, 2>::default();
+        let mut mean = [0.0; 2];
+        let n = 40_000;
+        for k in 0..n {
+            let a = omega * k as f64 * H;
+            let y = plant.output(a);
+            let u = c.update(&mut s, AfcInput::new(y, a, omega));
+            plant.advance(a, u);
+            if k >= n / 2 {
+                mean[0] += s.theta[0] / (n / 2) as f64;
+                mean[1] += s.theta[1] / (n / 2) as f64;
+            }
+        }
+        let mag2 = 400.0f64.powi(2) / ((400.0 - omega * omega).powi(2) + (4.0 * omega).powi(2));
+        let rho = gain * mag2 / 2.0;
+        let shrink = mean[0].hypot(mean[1]);
+        assert!(
+            (shrink - rho / (rho + sigma)).abs() < 0.05,
+            "|θ| = {shrink}, predicted {}",
+            rho / (rho + sigma)
+        );
+    }
+
+    #[test]
+    fn refuses_bad_bounds() {
+        let c = config::<f64>(100.0, Algorithm::AugmentedError);
+        assert_eq!(c.with_theta_bound(0.0).unwrap_err().field(), "theta_bound");
+        assert_eq!(
+            c.with_theta_bound(f64::NAN).unwrap_err().field(),
+            "theta_bound"
+        );
+        assert_eq!(c.with_leakage(-1.0).unwrap_err().field(), "leakage");
+        assert!(c.with_theta_bound(f64::INFINITY).is_ok());
     }
 }

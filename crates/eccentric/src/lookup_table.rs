@@ -626,7 +626,17 @@ mod tests {
         }
         let signals = testing::telemetry(&c, &s);
         let names: Vec<&str> = signals.iter().map(|(s, _)| s.name).collect();
-        assert_eq!(names, ["table_value", "table_bin", "integral", "saturated"]);
+        assert_eq!(
+            names,
+            [
+                "table_value",
+                "table_bin",
+                "integral",
+                "saturated",
+                "fault",
+                "faults"
+            ]
+        );
         assert_eq!(signals[0].1, s.table_value);
         assert_eq!(signals[1].1, s.bin as f64);
         assert_eq!(signals[2].1, s.inner.integral);

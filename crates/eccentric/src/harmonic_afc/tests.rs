@@ -612,6 +612,8 @@ fn telemetry_reports_every_coefficient_by_order() {
             ("afc_rate", None),
             ("integral", None),
             ("saturated", None),
+            ("fault", None),
+            ("faults", None),
         ]
     );
     let values: Vec<f64> = signals.iter().map(|(_, v)| *v).collect();
