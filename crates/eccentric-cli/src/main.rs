@@ -6,6 +6,7 @@
 //! eccentric check FILE...             validate scenario files without running them
 //! eccentric sweep FILE --set P=V… --out DIR   a parameter grid, one row of metrics per run
 //! eccentric sweep-merge DIR… --out DIR   join the shards of a sweep
+//! eccentric identify LOG.csv ... --out DIR   a drive log's periodic disturbance (docs/identify.md)
 //! ```
 //!
 //! Exit codes: 0 success, 2 invalid input (a scenario file or the command line), 1 any
@@ -69,7 +70,12 @@ enum Command {
     Sweep(sweep::SweepArgs),
     /// Join the output folders of a sweep's shards into one.
     SweepMerge(sweep::MergeArgs),
+    /// Identify the position-periodic disturbance in a drive's log (CSV): orders,
+    /// amplitudes and phases with intervals, report and firmware tables (docs/identify.md).
+    Identify(Box<identify::Args>),
 }
+
+mod identify;
 
 /// A failure and its exit code.
 enum Failure {
@@ -99,6 +105,7 @@ fn main() -> ExitCode {
         Command::Check { files } => check(&files),
         Command::Sweep(args) => sweep::sweep(args),
         Command::SweepMerge(args) => sweep::sweep_merge(args),
+        Command::Identify(args) => identify::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
