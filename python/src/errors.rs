@@ -2,6 +2,8 @@
 //! so that they carry attributes and pickle like any exception).
 
 use eccentric::ConfigError;
+use eccentric_sim::identify::IdentifyError;
+use eccentric_sim::identify::log::LogError;
 use eccentric_sim::scenario::ScenarioError;
 use eccentric_sim::sweep::SweepError;
 use pyo3::prelude::*;
@@ -76,4 +78,51 @@ pub fn config_error(py: Python<'_>, e: &ConfigError) -> PyErr {
 /// itself (an unknown mode, a missing pair of values).
 pub fn config_error_at(py: Python<'_>, field: &str, message: &str) -> PyErr {
     raise(py, "ConfigError", (message.to_owned(), field.to_owned()))
+}
+
+/// The keyword of `eccentric.identify` for a flag of `eccentric identify`
+/// (`--sample-time` → `sample_time`, `--from` → `from_`).
+fn keyword(flag: &str) -> String {
+    match flag.trim_start_matches('-') {
+        "from" => "from_".to_owned(),
+        "no-aec" => "aec".to_owned(),
+        "where" => "where".to_owned(),
+        f => f.replace('-', "_"),
+    }
+}
+
+/// An identification refused: a bad option as `eccentric.ConfigError` naming the
+/// keyword, a bad log as `eccentric.IdentifyError(message, path, line, column)`; the
+/// message is the CLI's (with `source` for the file's name, where given: a DataFrame's
+/// temporary file).
+pub fn identify_error(
+    py: Python<'_>,
+    e: &IdentifyError,
+    source: Option<&str>,
+    file: &std::path::Path,
+) -> PyErr {
+    let name = |p: &std::path::Path| match source {
+        Some(s) => s.to_owned(),
+        None => p.display().to_string(),
+    };
+    let message = match source {
+        Some(s) => e.to_string().replace(&file.display().to_string(), s),
+        None => e.to_string(),
+    };
+    match e {
+        IdentifyError::Option { flag, .. } => config_error_at(py, &keyword(flag), &message),
+        IdentifyError::Log(LogError::At {
+            file, line, column, ..
+        }) => raise(
+            py,
+            "IdentifyError",
+            (message, name(file), Some(*line), Some(*column)),
+        ),
+        IdentifyError::Log(LogError::Io { file, .. } | LogError::File { file, .. })
+        | IdentifyError::Data { file, .. } => raise(
+            py,
+            "IdentifyError",
+            (message, name(file), None::<u64>, None::<usize>),
+        ),
+    }
 }

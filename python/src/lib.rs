@@ -9,13 +9,13 @@
 //! * [`compensators`] — the core compensators as classes stepped from Python;
 //! * [`errors`] and [`convert`] — Python's exceptions and values for the Rust ones.
 //!
-//! A later `identify.rs` (drive logs in, a harmonic fit out) adds its function here
-//! beside the others.
+//! * [`identify`] — a drive log's periodic disturbance, `identify.json` as the CLI's;
 #![forbid(unsafe_code)]
 
 pub mod compensators;
 pub mod convert;
 pub mod errors;
+pub mod identify;
 pub mod scenario;
 pub mod sweep;
 
@@ -26,9 +26,11 @@ use pyo3::prelude::*;
 mod _eccentric {
     #[pymodule_export]
     use super::compensators::{
-        Aec, Afc, FrictionFeedforward, OutputCompensator, Pi, PyCompensator, Repetitive,
-        VelocityCompensator,
+        Aec, Afc, FrictionFeedforward, HarmonicAfc, LookupTable, OutputCompensator, Pi,
+        PyCompensator, Repetitive, VelocityCompensator,
     };
+    #[pymodule_export]
+    use super::identify::identify;
     #[pymodule_export]
     use super::scenario::{check, run, toml_from_dict};
     #[pymodule_export]

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Optional
 
-__all__ = ["ScenarioError", "SweepError", "ConfigError"]
+__all__ = ["ScenarioError", "SweepError", "ConfigError", "IdentifyError"]
 
 
 class ScenarioError(ValueError):
@@ -64,3 +64,25 @@ class ConfigError(ValueError):
 
     def __reduce__(self):
         return (type(self), (str(self), self.field))
+
+
+class IdentifyError(ValueError):
+    """A drive log that cannot be identified: unreadable, a missing column, a bad value
+    at a place in the file, or rows that do not support the fit (too short, one
+    direction only). ``str(error)`` is the message ``eccentric identify`` prints.
+
+    Attributes:
+        path: the log (``"<DataFrame>"`` for a DataFrame).
+        line, column: 1-based place of the bad value, or ``None`` for the file as a whole.
+    """
+
+    def __init__(
+        self, message: str, path: str, line: Optional[int] = None, column: Optional[int] = None
+    ) -> None:
+        super().__init__(message)
+        self.path = path
+        self.line = line
+        self.column = column
+
+    def __reduce__(self):
+        return (type(self), (str(self), self.path, self.line, self.column))
