@@ -23,10 +23,18 @@
 use crate::errors::{config_error, config_error_at};
 use eccentric::aec::{AecConfig, AecParams, AecState, ReversalHandling};
 use eccentric::afc::{AfcState, Algorithm, LtvConfig, LtvState};
+use eccentric::fault::{FaultKind, FaultState};
 use eccentric::filter::{Prefiltered, PrefilteredState};
 use eccentric::friction::{
     FrictionFeedforwardConfig, FrictionFeedforwardParams, FrictionFeedforwardState, LuGreParams,
     Stribeck,
+};
+use eccentric::harmonic_afc::{
+    Design, HarmonicAfcConfig, HarmonicAfcParams, HarmonicAfcState, HoldCompensation, LoopModel,
+    VelocityMeasurement,
+};
+use eccentric::lookup_table::{
+    Interpolation, LookupTable as CoreTable, LookupTableConfig, LookupTableParams, LookupTableState,
 };
 use eccentric::pi::{PiConfig, PiParams, PiState};
 use eccentric::repetitive::{
@@ -81,6 +89,24 @@ pub enum Num {
     Float(f64),
     /// A count.
     Count(u64),
+    /// A name, or `None` (the kind of the last refused sample).
+    Text(Option<&'static str>),
+}
+
+/// The name of a fault kind, as `fault_kind` reads it: the last refused sample's reason
+/// (kept after the compensator recovers; `None` if no sample was ever refused).
+pub fn fault_kind_name(kind: Option<FaultKind>) -> Option<&'static str> {
+    kind.map(|k| match k {
+        FaultKind::NotFinite => "not_finite",
+        FaultKind::OutOfRange => "out_of_range",
+        FaultKind::Jump => "jump",
+        FaultKind::Result => "result",
+    })
+}
+
+/// The fault record's field besides its telemetry (`fault`, `faults`).
+fn fault_field(fault: &FaultState<f64>, name: &str) -> Option<Num> {
+    (name == "fault_kind").then_some(Num::Text(fault_kind_name(fault.last_kind)))
 }
 
 /// The state fields of a compensator that Python may read beyond its telemetry signals
@@ -88,6 +114,11 @@ pub enum Num {
 pub trait Exposed: Compensator<f64> {
     /// Their names.
     const FIELDS: &'static [&'static str] = &[];
+    /// Their names for this state (a wrapper adds its inner compensator's).
+    fn field_names(state: &Self::State) -> Vec<&'static str> {
+        let _ = state;
+        Self::FIELDS.to_vec()
+    }
     /// The field `name` of `state`.
     fn field(state: &Self::State, name: &str) -> Option<Num> {
         let _ = (state, name);
@@ -96,33 +127,43 @@ pub trait Exposed: Compensator<f64> {
 }
 
 impl Exposed for AecConfig<f64> {
-    const FIELDS: &'static [&'static str] = &["z1_hat", "phi_hat"];
+    const FIELDS: &'static [&'static str] = &["z1_hat", "phi_hat", "fault_kind"];
     fn field(state: &AecState<f64>, name: &str) -> Option<Num> {
         match name {
             "z1_hat" => Some(Num::Float(state.z1_hat)),
             "phi_hat" => Some(Num::Float(state.phi_hat)),
+            _ => fault_field(&state.fault, name),
+        }
+    }
+}
+
+impl Exposed for PiConfig<f64> {
+    const FIELDS: &'static [&'static str] = &["fault_kind"];
+    fn field(state: &PiState<f64>, name: &str) -> Option<Num> {
+        fault_field(&state.fault, name)
+    }
+}
+
+impl Exposed for FrictionFeedforwardConfig<f64> {
+    // Named like its telemetry (`feedforward_fault`, `feedforward_faults`), so that it
+    // stays apart from the record of a compensator it is added to.
+    const FIELDS: &'static [&'static str] = &["eta_hat", "feedforward_fault_kind"];
+    fn field(state: &FrictionFeedforwardState<f64>, name: &str) -> Option<Num> {
+        match name {
+            "eta_hat" => Some(Num::Float(state.eta_hat)),
+            "feedforward_fault_kind" => Some(Num::Text(fault_kind_name(state.fault.last_kind))),
             _ => None,
         }
     }
 }
 
-impl Exposed for PiConfig<f64> {}
-
-impl Exposed for FrictionFeedforwardConfig<f64> {
-    const FIELDS: &'static [&'static str] = &["eta_hat"];
-    fn field(state: &FrictionFeedforwardState<f64>, name: &str) -> Option<Num> {
-        (name == "eta_hat").then_some(Num::Float(state.eta_hat))
-    }
-}
-
 impl Exposed for RepetitiveConfig<f64, Vec<f64>> {
-    const FIELDS: &'static [&'static str] = &["guard_count", "faults", "samples"];
+    const FIELDS: &'static [&'static str] = &["guard_count", "samples", "fault_kind"];
     fn field(state: &RepetitiveState<f64, Vec<f64>>, name: &str) -> Option<Num> {
         match name {
             "guard_count" => Some(Num::Count(u64::from(state.guard_count))),
-            "faults" => Some(Num::Count(u64::from(state.faults))),
             "samples" => Some(Num::Count(u64::from(state.samples))),
-            _ => None,
+            _ => fault_field(&state.fault, name),
         }
     }
 }
@@ -130,18 +171,33 @@ impl Exposed for RepetitiveConfig<f64, Vec<f64>> {
 type AfcCore = eccentric::afc::AfcConfig<f64, AFC_MAX_ORDER>;
 
 impl Exposed for AfcCore {
-    const FIELDS: &'static [&'static str] = &["step"];
+    const FIELDS: &'static [&'static str] = &["step", "fault_kind"];
     fn field(state: &AfcState<f64, AFC_MAX_ORDER>, name: &str) -> Option<Num> {
-        (name == "step").then_some(Num::Float(state.step))
+        match name {
+            "step" => Some(Num::Float(state.step)),
+            _ => fault_field(&state.fault, name),
+        }
     }
 }
 
-impl Exposed for LtvConfig<f64, AFC_MAX_ORDER> {}
+impl Exposed for LtvConfig<f64, AFC_MAX_ORDER> {
+    const FIELDS: &'static [&'static str] = &["fault_kind"];
+    fn field(state: &LtvState<f64, AFC_MAX_ORDER>, name: &str) -> Option<Num> {
+        fault_field(&state.fault, name)
+    }
+}
 
 impl<C: Exposed> Exposed for Prefiltered<C, f64, AFC_MAX_ORDER> {
-    const FIELDS: &'static [&'static str] = C::FIELDS;
+    fn field_names(state: &Self::State) -> Vec<&'static str> {
+        let mut names = C::field_names(&state.inner);
+        names.push("prefilter_fault_kind");
+        names
+    }
     fn field(state: &PrefilteredState<C::State, f64, AFC_MAX_ORDER>, name: &str) -> Option<Num> {
-        C::field(&state.inner, name)
+        match name {
+            "prefilter_fault_kind" => Some(Num::Text(fault_kind_name(state.fault.last_kind))),
+            _ => C::field(&state.inner, name),
+        }
     }
 }
 
@@ -160,12 +216,21 @@ pub trait Stepper: Send + Sync {
     /// A state field of [`Exposed`].
     fn field(&self, name: &str) -> Option<Num>;
     /// The names of the [`Exposed`] fields.
-    fn field_names(&self) -> &'static [&'static str];
+    fn field_names(&self) -> Vec<&'static str>;
     /// When the compensator must be called.
     fn trigger(&self) -> Trigger<f64>;
+    /// A copy in the same state (for a wrapper that takes it as its inner compensator).
+    fn clone_box(&self) -> Box<dyn Stepper>;
+}
+
+impl Clone for Box<dyn Stepper> {
+    fn clone(&self) -> Self {
+        self.clone_box()
+    }
 }
 
 /// A core configuration with its state (and its initial state, for `reset`).
+#[derive(Clone)]
 pub struct Stepped<C: Compensator<f64>> {
     config: C,
     state: C::State,
@@ -193,8 +258,8 @@ where
 
 impl<C> Stepper for Stepped<C>
 where
-    C: Exposed + Send + Sync,
-    C::State: Clone + Send + Sync,
+    C: Exposed + Clone + Send + Sync + 'static,
+    C::State: Clone + Send + Sync + 'static,
     C::Input: FromInput,
 {
     fn update(&mut self, input: Input) -> Option<f64> {
@@ -227,12 +292,16 @@ where
         C::field(&self.state, name)
     }
 
-    fn field_names(&self) -> &'static [&'static str] {
-        C::FIELDS
+    fn field_names(&self) -> Vec<&'static str> {
+        C::field_names(&self.state)
     }
 
     fn trigger(&self) -> Trigger<f64> {
         self.config.trigger()
+    }
+
+    fn clone_box(&self) -> Box<dyn Stepper> {
+        Box::new(self.clone())
     }
 }
 
@@ -268,6 +337,8 @@ fn parse_mode(py: Python<'_>, mode: &str) -> PyResult<Mode> {
 #[pyclass(subclass, module = "eccentric", name = "Compensator")]
 pub struct PyCompensator {
     inner: Box<dyn Stepper>,
+    /// A PI's parameters (the loop model of a harmonic AFC built around it).
+    pi: Option<PiParams<f64>>,
 }
 
 #[pymethods]
@@ -315,7 +386,7 @@ impl PyCompensator {
     /// The state fields readable as attributes besides the telemetry.
     #[getter]
     fn fields(&self) -> Vec<&'static str> {
-        self.inner.field_names().to_vec()
+        self.inner.field_names()
     }
 
     /// When to call `update`: `("period", h)`, every `h` seconds, or `("angle", Δθ)`,
@@ -340,6 +411,7 @@ impl PyCompensator {
         match self.inner.field(name) {
             Some(Num::Float(v)) => Ok(v.into_pyobject(py)?.into_any()),
             Some(Num::Count(n)) => Ok(n.into_pyobject(py)?.into_any()),
+            Some(Num::Text(t)) => Ok(t.into_pyobject(py)?.into_any()),
             None => Err(PyAttributeError::new_err(format!(
                 "this compensator has no attribute `{name}` (its telemetry: {})",
                 self.signals()
@@ -444,11 +516,19 @@ impl OutputCompensator {
 }
 
 fn velocity<S: Stepper + 'static>(s: S) -> PyClassInitializer<VelocityCompensator> {
-    PyClassInitializer::from(PyCompensator { inner: Box::new(s) }).add_subclass(VelocityCompensator)
+    PyClassInitializer::from(PyCompensator {
+        inner: Box::new(s),
+        pi: None,
+    })
+    .add_subclass(VelocityCompensator)
 }
 
 fn output<S: Stepper + 'static>(s: S) -> PyClassInitializer<OutputCompensator> {
-    PyClassInitializer::from(PyCompensator { inner: Box::new(s) }).add_subclass(OutputCompensator)
+    PyClassInitializer::from(PyCompensator {
+        inner: Box::new(s),
+        pi: None,
+    })
+    .add_subclass(OutputCompensator)
 }
 
 /// The adaptive eccentricity compensator of Canudas de Wit & Praly (2000), eqs.
@@ -560,15 +640,21 @@ impl Pi {
         inertia: f64,
         output_limit: f64,
     ) -> PyResult<PyClassInitializer<Self>> {
-        let config = PiConfig::new(PiParams {
+        let params = PiParams {
             kp,
             ki,
             inertia,
             sample_time,
             output_limit,
+        };
+        let config = PiConfig::new(params).map_err(|e| config_error(py, &e))?;
+        let stepped = Stepped::new(config, PiState::default(), Mode::Predictor);
+        Ok(PyClassInitializer::from(PyCompensator {
+            inner: Box::new(stepped),
+            pi: Some(params),
         })
-        .map_err(|e| config_error(py, &e))?;
-        Ok(velocity(Stepped::new(config, PiState::default(), Mode::Predictor)).add_subclass(Pi))
+        .add_subclass(VelocityCompensator)
+        .add_subclass(Pi))
     }
 }
 
@@ -885,5 +971,225 @@ impl Afc {
             )),
         };
         Ok(init.add_subclass(Afc))
+    }
+}
+
+/// A velocity compensator given from Python as the inner loop of a core wrapper (the
+/// lookup table, the harmonic AFC): the wrapper calls it through the [`Compensator`]
+/// trait, as firmware calls its PI; its state is a copy of the Python object's.
+#[derive(Debug, Clone, Copy)]
+pub struct Inner {
+    trigger: Trigger<f64>,
+}
+
+impl Compensator<f64> for Inner {
+    type Input = VelocityInput<f64>;
+    type State = Box<dyn Stepper>;
+
+    fn update(&self, state: &mut Box<dyn Stepper>, input: VelocityInput<f64>) -> f64 {
+        // Only velocity compensators are accepted as `inner` (the constructors take a
+        // `VelocityCompensator`), so the family always matches.
+        state.update(Input::Velocity(input)).unwrap_or(f64::NAN)
+    }
+
+    fn trigger(&self) -> Trigger<f64> {
+        self.trigger
+    }
+
+    fn set_mode(&self, state: &mut Box<dyn Stepper>, mode: Mode) {
+        state.set_mode(mode);
+    }
+
+    fn telemetry(&self, state: &Box<dyn Stepper>, sink: &mut dyn FnMut(&Signal, f64)) {
+        for (s, v) in state.telemetry() {
+            sink(&s, v);
+        }
+    }
+}
+
+/// The inner compensator's configuration and a copy of its state, and its mode.
+fn inner_of(inner: &PyCompensator) -> (Inner, Box<dyn Stepper>, Mode) {
+    let state = inner.inner.clone_box();
+    (
+        Inner {
+            trigger: state.trigger(),
+        },
+        state,
+        inner.inner.mode(),
+    )
+}
+
+type TableCore = LookupTableConfig<Inner, Vec<f64>, f64>;
+
+impl Exposed for TableCore {
+    fn field_names(state: &LookupTableState<Box<dyn Stepper>, f64>) -> Vec<&'static str> {
+        state.inner.field_names()
+    }
+    fn field(state: &LookupTableState<Box<dyn Stepper>, f64>, name: &str) -> Option<Num> {
+        state.inner.field(name)
+    }
+}
+
+/// The most orders a [`HarmonicAfc`] adapts.
+pub const HARMONIC_AFC_MAX_ORDERS: usize = 16;
+
+type HarmonicCore = HarmonicAfcConfig<Inner, f64, HARMONIC_AFC_MAX_ORDERS>;
+
+impl Exposed for HarmonicCore {
+    fn field_names(
+        state: &HarmonicAfcState<Box<dyn Stepper>, f64, HARMONIC_AFC_MAX_ORDERS>,
+    ) -> Vec<&'static str> {
+        state.inner.field_names()
+    }
+    fn field(
+        state: &HarmonicAfcState<Box<dyn Stepper>, f64, HARMONIC_AFC_MAX_ORDERS>,
+        name: &str,
+    ) -> Option<Num> {
+        state.inner.field(name)
+    }
+}
+
+/// Lookup-table anticogging, as ODrive and moteus ship it: `u = C[e] + t(x + v ℓ)`, the
+/// table's entry at the measured angle added to an inner speed loop's command (after its
+/// output limit). Nothing adapts: the table is a calibration's.
+///
+/// Parameters: `table` the N entries `t_i` (N m; the *compensating* torque, `≈ −d(x_i)`
+/// for the plant `J dv/dt = u + d(x)`), entry `i` at the angle `offset + i period/N`;
+/// `inner` the speed loop (a `Pi`, or any velocity compensator: a copy of it, in its
+/// current state and mode, is taken); `interpolation` "truncate" (ODrive's read,
+/// `table[mod(trunc(u), N)]`), "nearest" or "linear" (moteus's); `period` P (rad, 2π);
+/// `offset` x_0 (rad, the encoder zero the table was calibrated at); `lead` ℓ (s, 0 as
+/// firmware reads; h/2 centres the read on the held interval). Attributes: `table_value`
+/// (N m) and `table_bin`, then the inner compensator's (its fault record included).
+#[pyclass(extends = VelocityCompensator, module = "eccentric")]
+pub struct LookupTable;
+
+#[pymethods]
+impl LookupTable {
+    #[new]
+    #[pyo3(signature = (*, table, inner, interpolation="truncate", period=std::f64::consts::TAU, offset=0.0, lead=0.0))]
+    fn new(
+        py: Python<'_>,
+        table: Vec<f64>,
+        inner: PyRef<'_, VelocityCompensator>,
+        interpolation: &str,
+        period: f64,
+        offset: f64,
+        lead: f64,
+    ) -> PyResult<PyClassInitializer<Self>> {
+        let interpolation = match interpolation {
+            "truncate" => Interpolation::Truncate,
+            "nearest" => Interpolation::Nearest,
+            "linear" => Interpolation::Linear,
+            other => {
+                return Err(config_error_at(
+                    py,
+                    "interpolation",
+                    &format!(
+                        "`interpolation` must be \"truncate\", \"nearest\" or \"linear\", got {other:?}"
+                    ),
+                ));
+            }
+        };
+        let table = CoreTable::new(
+            table,
+            LookupTableParams {
+                period,
+                offset,
+                interpolation,
+                lead,
+            },
+        )
+        .map_err(|e| config_error(py, &e))?;
+        let (config, state, mode) = inner_of(inner.as_super());
+        let core: TableCore = LookupTableConfig::new(config, table);
+        Ok(
+            velocity(Stepped::new(core, LookupTableState::new(state), mode))
+                .add_subclass(LookupTable),
+        )
+    }
+}
+
+/// The harmonic AFC: Guo & Bodson's adaptive feedforward cancellation per order `k` of
+/// the shaft angle (`α_k = k x`, `ω_k = k v`), behind a PI speed loop:
+/// `u = C[e] − Σ_k Re(ĉ_k Q(ω_k) e^{jα_k})`, `ĉ_k = a_k − j b_k` estimating the
+/// disturbance's `A_k cos kx + B_k sin kx` (N m).
+///
+/// Parameters: `orders` (1 to 16 distinct positive integers), `inner` the speed loop, an
+/// `eccentric.Pi` (a copy of it is taken; its gains and sample time are the loop model's),
+/// `inertia` J of the rotor (kg m²), `gain` g (1/s; `gain × len(orders) ≤ kp/inertia`),
+/// `velocity` "exact" or "difference" (how the drive measures the speed), `design`
+/// "sampled" (the sampled closed loop) or "continuous", `hold` "interval_average" or
+/// "plain", `gain_per_radian` (1/rad; g_eff = min(g, gain_per_radian |v|)) and
+/// `amplitude_limit` (N m per order). Attributes: `a_k`, `b_k` for each order,
+/// `afc_feedforward`, `afc_error`, `afc_rate`, then the PI's (its fault record included).
+#[pyclass(extends = VelocityCompensator, module = "eccentric")]
+pub struct HarmonicAfc;
+
+#[pymethods]
+impl HarmonicAfc {
+    #[new]
+    #[pyo3(signature = (*, orders, inner, inertia, gain, velocity="exact", design="sampled", hold="interval_average", gain_per_radian=f64::INFINITY, amplitude_limit=f64::INFINITY))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        py: Python<'_>,
+        orders: Vec<u32>,
+        inner: PyRef<'_, VelocityCompensator>,
+        inertia: f64,
+        gain: f64,
+        velocity: &str,
+        design: &str,
+        hold: &str,
+        gain_per_radian: f64,
+        amplitude_limit: f64,
+    ) -> PyResult<PyClassInitializer<Self>> {
+        let choice = |field: &str, got: &str, names: &[&str]| {
+            config_error_at(
+                py,
+                field,
+                &format!("`{field}` must be one of {names:?}, got {got:?}"),
+            )
+        };
+        let measurement = match velocity {
+            "exact" => VelocityMeasurement::Exact,
+            "difference" => VelocityMeasurement::Difference,
+            other => return Err(choice("velocity", other, &["exact", "difference"])),
+        };
+        let design = match design {
+            "sampled" => Design::Sampled,
+            "continuous" => Design::Continuous,
+            other => return Err(choice("design", other, &["sampled", "continuous"])),
+        };
+        let hold = match hold {
+            "interval_average" => HoldCompensation::IntervalAverage,
+            "plain" => HoldCompensation::Plain,
+            other => return Err(choice("hold", other, &["interval_average", "plain"])),
+        };
+        let base: &PyCompensator = inner.as_super();
+        let Some(pi) = base.pi else {
+            return Err(config_error_at(
+                py,
+                "inner",
+                "`inner` must be an eccentric.Pi: the AFC is designed on the PI's closed loop",
+            ));
+        };
+        let (config, state, mode) = inner_of(base);
+        let core: HarmonicCore = HarmonicAfcConfig::new(
+            config,
+            &orders,
+            HarmonicAfcParams {
+                model: LoopModel::from_pi(&pi, inertia, measurement),
+                design,
+                hold,
+                gain,
+                gain_per_radian,
+                amplitude_limit,
+            },
+        )
+        .map_err(|e| config_error(py, &e))?;
+        Ok(
+            self::velocity(Stepped::new(core, HarmonicAfcState::new(state), mode))
+                .add_subclass(HarmonicAfc),
+        )
     }
 }

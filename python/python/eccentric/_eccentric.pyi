@@ -3,12 +3,10 @@
 
 from typing import Any, Dict, List, Literal, Optional, Sequence, Tuple
 
-import numpy as np
-import numpy.typing as npt
-
 __version__: str
 
 Mode = Literal["predictor", "compensator"]
+FaultKind = Literal["not_finite", "out_of_range", "jump", "result"]
 
 class Compensator:
     """Every compensator: its telemetry as attributes, its mode, its trigger."""
@@ -32,7 +30,7 @@ class Compensator:
         """``{name: value}`` of every telemetry signal after the last update."""
     def reset(self) -> None:
         """Back to the initial state (the mode is kept)."""
-    def __getattr__(self, name: str) -> float: ...
+    def __getattr__(self, name: str) -> Any: ...
 
 class VelocityCompensator(Compensator):
     def update(
@@ -64,6 +62,12 @@ class Aec(VelocityCompensator):
     """ẑ1 (N m) (the same value as ``disturbance_estimate``)."""
     phi_hat: float
     """φ̂ = θ̂ − (Jγ/2) v² ẑ2, the adaptation state (eq. (25))."""
+    fault: float
+    """1.0 if the last sample was refused (its last good command held), else 0.0."""
+    faults: float
+    """Samples refused so far."""
+    fault_kind: Optional[FaultKind]
+    """Why the last refused sample was refused (``None`` until one is)."""
     def __init__(
         self,
         *,
@@ -93,6 +97,12 @@ class Pi(VelocityCompensator):
     """The integral term (N m)."""
     saturated: float
     """1.0 if the last command was clamped, else 0.0."""
+    fault: float
+    """1.0 if the last sample was refused (its last good command held), else 0.0."""
+    faults: float
+    """Samples refused so far."""
+    fault_kind: Optional[FaultKind]
+    """Why the last refused sample was refused (``None`` until one is)."""
     def __init__(
         self,
         *,
@@ -112,6 +122,12 @@ class FrictionFeedforward(VelocityCompensator):
     """F̂ (N m)."""
     eta_hat: float
     """The predicted bristle deflection η̂ (rad)."""
+    feedforward_fault: float
+    """1.0 if the last reference was refused (not finite), else 0.0."""
+    feedforward_faults: float
+    """References refused so far."""
+    feedforward_fault_kind: Optional[FaultKind]
+    """Why the last refused reference was refused (``None`` until one is)."""
     def __init__(
         self,
         *,
@@ -143,10 +159,14 @@ class Repetitive(VelocityCompensator):
     """1.0 if the A3 guard acted at the last sample."""
     guard_count: int
     """Samples at which the A3 guard acted."""
-    faults: int
-    """Samples refused because an input or result was not finite."""
     samples: int
     """Samples processed."""
+    fault: float
+    """1.0 if the last sample was refused (its last good command held), else 0.0."""
+    faults: float
+    """Samples refused so far."""
+    fault_kind: Optional[FaultKind]
+    """Why the last refused sample was refused (``None`` until one is)."""
     def __init__(
         self,
         *,
@@ -195,6 +215,18 @@ class Afc(OutputCompensator):
     """B = R w_F, first entry (ltv form)."""
     b_2: float
     """B, second entry (ltv form)."""
+    fault: float
+    """1.0 if the last sample was refused (its last good command held), else 0.0."""
+    faults: float
+    """Samples refused so far."""
+    fault_kind: Optional[FaultKind]
+    """Why the last refused sample was refused (``None`` until one is)."""
+    prefilter_fault: float
+    """1.0 if the prefilter refused the last command (with a prefilter), else 0.0."""
+    prefilter_faults: float
+    """Commands the prefilter refused so far (with a prefilter)."""
+    prefilter_fault_kind: Optional[FaultKind]
+    """Why the prefilter last refused a command (with a prefilter)."""
     def __init__(
         self,
         *,
@@ -214,10 +246,84 @@ class Afc(OutputCompensator):
         """P̂(s) = num/den (highest power first), g, h (s), the law and form, the lead ℓ
         (s; h/2 by default), θ(0), an optional prefilter P̂2⁻¹(s)."""
 
+class LookupTable(VelocityCompensator):
+    """Lookup-table anticogging as ODrive and moteus ship it: u = C[e] + t(x + v ℓ), the
+    table's entry at the measured angle added to an inner speed loop's command. Its
+    attributes are its own, then the inner loop's (a ``Pi``'s: ``integral``,
+    ``saturated``, its fault record)."""
+
+    table_value: float
+    """t(x) (N m), the table value added to the last command."""
+    table_bin: float
+    """The entry read at the last sample (the left one of a linear read)."""
+    integral: float
+    """The inner PI's integral term (N m)."""
+    saturated: float
+    """1.0 if the inner PI's command was clamped."""
+    fault: float
+    """1.0 if the last sample was refused (its last good command held), else 0.0."""
+    faults: float
+    """Samples refused so far."""
+    fault_kind: Optional[FaultKind]
+    """Why the last refused sample was refused (``None`` until one is)."""
+    def __init__(
+        self,
+        *,
+        table: Sequence[float],
+        inner: VelocityCompensator,
+        interpolation: Literal["truncate", "nearest", "linear"] = "truncate",
+        period: float = ...,
+        offset: float = 0.0,
+        lead: float = 0.0,
+    ) -> None:
+        """N entries t_i (N m, the compensating torque ≈ −d(x_i)); a copy of ``inner``
+        (its state and mode now); ODrive's ``"truncate"`` read, ``"nearest"``, or
+        moteus's ``"linear"``; the period P (rad, 2π), entry 0's angle x_0 (rad), the
+        read lead ℓ (s)."""
+
+class HarmonicAfc(VelocityCompensator):
+    """Adaptive feedforward cancellation per order k of the shaft angle (α_k = k x,
+    ω_k = k v) behind a PI: u = C[e] − Σ Re(ĉ_k Q e^{jα_k}), ĉ_k = a_k − j b_k. Besides
+    the attributes below, ``a_<k>`` and ``b_<k>`` (N m) for each configured order k."""
+
+    afc_feedforward: float
+    """The feedforward added to the last command (N m)."""
+    afc_error: float
+    """y = v_m − v_d (rad/s), the error adapted on."""
+    afc_rate: float
+    """g_eff = min(g, gain_per_radian |v|) (1/s) of the last sample."""
+    integral: float
+    """The inner PI's integral term (N m)."""
+    saturated: float
+    """1.0 if the inner PI's command was clamped."""
+    fault: float
+    """1.0 if the last sample was refused (its last good command held), else 0.0."""
+    faults: float
+    """Samples refused so far."""
+    fault_kind: Optional[FaultKind]
+    """Why the last refused sample was refused (``None`` until one is)."""
+    def __init__(
+        self,
+        *,
+        orders: Sequence[int],
+        inner: Pi,
+        inertia: float,
+        gain: float,
+        velocity: Literal["exact", "difference"] = "exact",
+        design: Literal["sampled", "continuous"] = "sampled",
+        hold: Literal["interval_average", "plain"] = "interval_average",
+        gain_per_radian: float = ...,
+        amplitude_limit: float = ...,
+    ) -> None:
+        """1–16 distinct orders; a copy of the PI the loop model is taken from; J of the
+        rotor (kg m²); g (1/s, g × len(orders) ≤ kp/J); how the speed is measured; the
+        design model; the hold compensation; the rate per radian (1/rad) and the
+        amplitude limit per order (N m), both infinite by default."""
+
 def run(
     source: str, is_path: bool, origin: str, out: Optional[str] = None
 ) -> Tuple[
-    List[Tuple[str, List[str], List[npt.NDArray[np.float64]]]],
+    List[Tuple[str, List[str], List[bytearray]]],
     str,
     List[Tuple[str, Optional[Tuple[float, str]]]],
 ]: ...
@@ -239,4 +345,30 @@ def sweep_point_rows(
 ) -> List[Dict[str, Any]]: ...
 def sweep_point_text(
     text: str, assignments: List[Tuple[str, Any]], seed: Optional[int] = None
+) -> str: ...
+def identify(
+    path: str,
+    *,
+    position: str,
+    torque: str,
+    velocity: Optional[str] = None,
+    time: Optional[str] = None,
+    sample_time: Optional[float] = None,
+    torque_constant: float = 1.0,
+    unit: str = ...,
+    inertia: Optional[float] = None,
+    counts_per_rev: Optional[float] = None,
+    orders: Optional[List[int]] = None,
+    max_order: int = 60,
+    alpha: float = 0.01,
+    conditions: List[str] = ...,
+    compare: Optional[str] = None,
+    from_: Optional[float] = None,
+    to: Optional[float] = None,
+    skip_bad_rows: bool = False,
+    aec: bool = True,
+    bins: int = 3600,
+    export: List[str] = ...,
+    out: Optional[str] = None,
+    source: Optional[str] = None,
 ) -> str: ...
