@@ -1,13 +1,14 @@
 //! `run` and `check`: a scenario from a file or TOML text, validated as the CLI does,
-//! run with the GIL released, its traces returned as numpy arrays.
+//! run with the GIL released, its traces returned as the bytes of `f64` columns (which
+//! the Python half wraps as numpy arrays without a copy).
 
 use crate::convert::to_toml;
 use crate::errors::scenario_error;
 use eccentric_sim::output::{metrics_json, write_outputs};
 use eccentric_sim::scenario::Scenario;
-use numpy::PyArray1;
 use pyo3::exceptions::{PyOSError, PyTypeError};
 use pyo3::prelude::*;
+use pyo3::types::PyByteArray;
 use std::path::{Path, PathBuf};
 
 /// Reads `source`: a file if `is_path`, else TOML text named `origin` in errors.
@@ -20,8 +21,17 @@ fn load(py: Python<'_>, source: &str, is_path: bool, origin: &str) -> PyResult<S
     parsed.map_err(|e| scenario_error(py, &e))
 }
 
-/// One compensator's trace: its name, its column names and one array per column.
-type Trace<'py> = (String, Vec<String>, Vec<Bound<'py, PyArray1<f64>>>);
+/// One compensator's trace: its name, its column names and, per column, its values as
+/// native-endian `f64` bytes (a `bytearray`, so that `numpy.frombuffer` gives a writable
+/// array over it). Not the `numpy` crate: its `ndarray` turns on features of shared
+/// dependencies (`matrixmultiply`'s `cgemm`), which would make CI compile the simulator
+/// a second time for the package instead of reusing the main job's build.
+type Trace<'py> = (String, Vec<String>, Vec<Bound<'py, PyByteArray>>);
+
+fn column_bytes<'py>(py: Python<'py>, values: &[f64]) -> Bound<'py, PyByteArray> {
+    let bytes: Vec<u8> = values.iter().flat_map(|v| v.to_ne_bytes()).collect();
+    PyByteArray::new(py, &bytes)
+}
 /// One compensator's stop: its name, and the time and reason if it stopped early.
 type StopInfo = (String, Option<(f64, String)>);
 
@@ -58,7 +68,7 @@ pub fn run<'py>(
         let columns = trace
             .specs()
             .iter()
-            .map(|s| PyArray1::from_slice(py, trace.column(&s.name).unwrap_or(&[])))
+            .map(|s| column_bytes(py, trace.column(&s.name).unwrap_or(&[])))
             .collect();
         stops.push((
             r.controller.clone(),

@@ -6,9 +6,12 @@
 * :func:`sweep` returns the points of a parameter grid (``eccentric sweep``'s), to run
   here or map over a cluster (Dask, Ray): each :class:`SweepPoint` runs itself and
   returns the rows of ``sweep.csv``;
-* :class:`Aec`, :class:`Pi`, :class:`Afc`, :class:`Repetitive` and
-  :class:`FrictionFeedforward` are the firmware compensators, stepped one sample at a
-  time from a Python control loop.
+* :func:`identify` finds a drive log's position-periodic disturbance (orders,
+  amplitudes, phases with intervals), ``identify.json`` as ``eccentric identify``
+  writes it;
+* :class:`Aec`, :class:`Pi`, :class:`Afc`, :class:`Repetitive`,
+  :class:`FrictionFeedforward`, :class:`LookupTable` and :class:`HarmonicAfc` are the
+  firmware compensators, stepped one sample at a time from a Python control loop.
 
 Units are SI throughout: seconds, radians, rad/s, N m, kg m².
 """
@@ -20,18 +23,22 @@ import os
 from dataclasses import dataclass, field
 from typing import Any, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple, Union
 
+import numpy as np
+
 from . import _eccentric
 from ._eccentric import (
     Aec,
     Afc,
     Compensator,
     FrictionFeedforward,
+    HarmonicAfc,
+    LookupTable,
     OutputCompensator,
     Pi,
     Repetitive,
     VelocityCompensator,
 )
-from ._errors import ConfigError, ScenarioError, SweepError
+from ._errors import ConfigError, IdentifyError, ScenarioError, SweepError
 
 __version__: str = _eccentric.__version__
 
@@ -41,6 +48,9 @@ __all__ = [
     "Compensator",
     "ConfigError",
     "FrictionFeedforward",
+    "HarmonicAfc",
+    "IdentifyError",
+    "LookupTable",
     "OutputCompensator",
     "Pi",
     "Repetitive",
@@ -51,6 +61,7 @@ __all__ = [
     "SweepPoint",
     "VelocityCompensator",
     "check",
+    "identify",
     "run",
     "sweep",
 ]
@@ -146,8 +157,8 @@ def run(
     )
     pd = _pandas()
     frames: Dict[str, Any] = {}
-    for name, columns, arrays in traces:
-        table = dict(zip(columns, arrays))
+    for name, columns, buffers in traces:
+        table = {c: np.frombuffer(b, dtype=np.float64) for c, b in zip(columns, buffers)}
         frames[name] = pd.DataFrame(table, copy=False) if pd is not None else table
     return Result(
         traces=frames,
@@ -243,3 +254,137 @@ def sweep(
         )
         for index, values, seed in points
     ]
+
+
+PathLike = Union[str, "os.PathLike[str]"]
+
+
+def identify(
+    log: Union[PathLike, Any],
+    *,
+    position: str,
+    torque: str,
+    velocity: Optional[str] = None,
+    time: Optional[str] = None,
+    sample_time: Optional[float] = None,
+    torque_constant: float = 1.0,
+    unit: str = "unit of the torque column",
+    inertia: Optional[float] = None,
+    counts_per_rev: Optional[float] = None,
+    orders: Optional[Sequence[int]] = None,
+    max_order: int = 60,
+    alpha: float = 0.01,
+    where: Union[None, Mapping[str, Any], Sequence[str]] = None,
+    compare: Optional[str] = None,
+    from_: Optional[float] = None,
+    to: Optional[float] = None,
+    skip_bad_rows: bool = False,
+    aec: bool = True,
+    bins: int = 3600,
+    export: Sequence[str] = (),
+    out: Optional[PathLike] = None,
+) -> Dict[str, Any]:
+    """Identifies the position-periodic disturbance in a drive's log, as
+    ``eccentric identify`` does (``docs/identify.md``): the same options (its flags, as
+    keywords) and the same result, the content of ``identify.json``.
+
+    Args:
+        log: a CSV file with a header row, or a pandas DataFrame (or a dict of columns),
+            which is written to a temporary CSV file and read as the CLI reads files.
+        position: column of the shaft angle (rad, unwrapped or wrapped; counts with
+            ``counts_per_rev``).
+        torque: column of the torque or current the speed loop commanded.
+        velocity: column of the velocity (rad/s); default: the position differentiated.
+        time: column of the time (s); or give ``sample_time`` (s) instead.
+        torque_constant: multiplies the torque column (N m per A, say); ``unit`` labels
+            the result.
+        inertia: J (torque unit · s²/rad); default: estimated from the log.
+        counts_per_rev: encoder counts per revolution, when the position is in counts.
+        orders: fit these orders instead of choosing them among ``1 … max_order`` at
+            family-wise error rate ``alpha``.
+        where: keep only rows where ``column == value``: a dict, or ``"COLUMN=VALUE"``
+            strings (``--where``).
+        compare: compare the parts of the log by the values of this column.
+        from_, to: the first and last time kept (s) (``--from``, ``--to``).
+        skip_bad_rows: drop rows with NaN or infinite values instead of refusing the log.
+        aec: run the AEC observer diagnostic (``--no-aec`` is ``aec=False``).
+        bins, export: rows of ``table.csv`` and the exports (``"odrive"``, ``"moteus"``,
+            ``"c"``, ``"scenario"``), written only with ``out``.
+        out: a folder to write everything ``eccentric identify --out`` writes; nothing
+            is written without it.
+
+    Returns:
+        ``identify.json`` as a dict: ``harmonics`` (order, amplitude, phase, their
+        intervals and p-value, largest first) of ``d(x) = Σ A_k cos(k x + Φ_k)``, the
+        friction and inertia estimates, ``selection``, ``aec``, ``rows``, ``warnings``…
+
+    Raises:
+        IdentifyError: the log cannot be read or does not support the fit (with
+            ``path``, ``line``, ``column``).
+        ConfigError: an option is invalid (``field`` names the keyword).
+    """
+    conditions: List[str]
+    if where is None:
+        conditions = []
+    elif isinstance(where, Mapping):
+        conditions = [f"{k}={v}" for k, v in where.items()]
+    else:
+        conditions = list(where)
+    options = dict(
+        position=position,
+        torque=torque,
+        velocity=velocity,
+        time=time,
+        sample_time=sample_time,
+        torque_constant=torque_constant,
+        unit=unit,
+        inertia=inertia,
+        counts_per_rev=counts_per_rev,
+        orders=None if orders is None else [int(k) for k in orders],
+        max_order=max_order,
+        alpha=alpha,
+        conditions=conditions,
+        compare=compare,
+        from_=from_,
+        to=to,
+        skip_bad_rows=skip_bad_rows,
+        aec=aec,
+        bins=bins,
+        export=list(export),
+        out=None if out is None else os.fspath(out),
+    )
+    if isinstance(log, (str, os.PathLike)):
+        return json.loads(_eccentric.identify(os.fspath(log), **options))
+    import tempfile
+
+    with tempfile.TemporaryDirectory(prefix="eccentric-identify-") as tmp:
+        path = os.path.join(tmp, "log.csv")
+        _write_columns(log, path)
+        return json.loads(
+            _eccentric.identify(path, source="<DataFrame>", **options)
+        )
+
+
+def _write_columns(log: Any, path: str) -> None:
+    """Writes a DataFrame or a dict of columns as a CSV file with a header row; floats
+    in their shortest round-trip form (``repr``), so the file holds the values' bits."""
+    import csv
+
+    if hasattr(log, "to_csv") and hasattr(log, "columns"):
+        names = [str(c) for c in log.columns]
+        columns = [log[c].tolist() for c in log.columns]
+    elif isinstance(log, Mapping):
+        names = [str(c) for c in log]
+        columns = [list(v) for v in log.values()]
+    else:
+        raise TypeError(
+            f"a log is a path, a pandas DataFrame or a dict of columns, not {type(log).__name__}"
+        )
+    lengths = {len(c) for c in columns}
+    if len(lengths) > 1:
+        raise ValueError(f"the log's columns differ in length: {sorted(lengths)}")
+    with open(path, "w", newline="", encoding="utf-8") as f:
+        w = csv.writer(f)
+        w.writerow(names)
+        for row in zip(*columns):
+            w.writerow([repr(v) if isinstance(v, float) else v for v in row])
