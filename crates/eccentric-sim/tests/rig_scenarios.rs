@@ -123,7 +123,16 @@ fn defaults_are_table_i() {
             "velocity_measured"
         ]
     );
-    assert_eq!(cols.last(), Some(&"friction_feedforward"));
+    // The feedforward's estimate, then its fault record (issue 11) close the row.
+    let n = cols.len();
+    assert_eq!(
+        &cols[n - 3..],
+        &[
+            "friction_feedforward",
+            "feedforward_fault",
+            "feedforward_faults"
+        ]
+    );
     assert!(cols.contains(&"theta_hat"));
 }
 

@@ -12,23 +12,31 @@ use eccentric::filter::StateSpaceFilter;
 use eccentric::friction::{FrictionFeedforwardConfig, FrictionFeedforwardState};
 use eccentric::pi::{PiConfig, PiState};
 use eccentric::repetitive::{RepetitiveConfig, RepetitiveState};
-use eccentric::{AfcInput, Compensator, Mode, VelocityInput};
+use eccentric::{AfcInput, Compensator, FaultKind, FaultState, Mode, VelocityInput};
 use eccentric_sim::controller::{AFC_MAX_ORDER, AfcForm, Controller, Sample, Trigger};
 use eccentric_sim::scenario::{ControllerKind, Scenario};
 use eccentric_sim::simulate::simulate;
 use eccentric_sim::trace::{ColumnSpec, TimeResponse};
 use std::path::Path;
 
+// The fault record every compensator reports (issue 11), spelled out here rather than
+// read from the core, so that a change of the core's columns is caught.
+const FAULT: ColumnSpec = ColumnSpec::new("fault", "-", "last sample refused (1) or accepted (0)");
+const FAULTS: ColumnSpec = ColumnSpec::new("faults", "-", "samples refused so far");
 const AEC_COLUMNS: &[ColumnSpec] = &[
     ColumnSpec::new("disturbance_estimate", "N m", "estimate ẑ1"),
     ColumnSpec::new("theta_hat", "-", "estimate θ̂ of ω²"),
     ColumnSpec::new("z2_hat", "N m", "estimate ẑ2"),
     ColumnSpec::new("v_hat", "rad/s", "estimate v̂"),
     ColumnSpec::new("s", "-", "mode s"),
+    FAULT,
+    FAULTS,
 ];
 const PI_COLUMNS: &[ColumnSpec] = &[
     ColumnSpec::new("integral", "N m", "integral term"),
     ColumnSpec::new("saturated", "-", "output clamped"),
+    FAULT,
+    FAULTS,
 ];
 const FRICTION_COLUMN: ColumnSpec =
     ColumnSpec::new("friction_feedforward", "N m", "friction feedforward F̂");
@@ -41,6 +49,8 @@ const AFC_COLUMNS: &[ColumnSpec] = &[
     ColumnSpec::new("estimate", "-", "P̂[ū]"),
     ColumnSpec::new("u_bar", "-", "law output ū"),
     ColumnSpec::new("omega_d", "rad/s", "disturbance frequency ω_d"),
+    FAULT,
+    FAULTS,
 ];
 const AFC_LTV_COLUMNS: &[ColumnSpec] = &[
     ColumnSpec::new("theta_c", "-", "θ_c = (Rᵀx_c)_1"),
@@ -52,6 +62,8 @@ const AFC_LTV_COLUMNS: &[ColumnSpec] = &[
     ColumnSpec::new("b_2", "-", "B = R w_F, 2"),
     ColumnSpec::new("u_bar", "-", "law output ū"),
     ColumnSpec::new("omega_d", "rad/s", "disturbance frequency ω_d"),
+    FAULT,
+    FAULTS,
 ];
 const REPETITIVE_COLUMNS: &[ColumnSpec] = &[
     ColumnSpec::new("u_tilde", "rad/s", "outer-loop command ũ"),
@@ -60,9 +72,18 @@ const REPETITIVE_COLUMNS: &[ColumnSpec] = &[
     ColumnSpec::new("interval", "s", "predicted interval τ"),
     ColumnSpec::new("phi", "-", "factor e^(Aτ)"),
     ColumnSpec::new("guarded", "-", "A3 guard active"),
+    FAULT,
+    FAULTS,
 ];
 
-type Filter = (StateSpaceFilter<f64, AFC_MAX_ORDER>, [f64; AFC_MAX_ORDER]);
+/// A command prefilter: the filter, its state, and its own record of refused commands
+/// (a non-finite command is held, as issue 11 asks).
+type Filter = (
+    StateSpaceFilter<f64, AFC_MAX_ORDER>,
+    [f64; AFC_MAX_ORDER],
+    FaultState<f64>,
+    f64,
+);
 type Feedforward = (
     FrictionFeedforwardConfig<f64>,
     FrictionFeedforwardState<f64>,
@@ -113,6 +134,16 @@ fn with_feedforward(columns: &[ColumnSpec], ff: &Option<Feedforward>) -> Vec<Col
     let mut c = columns.to_vec();
     if ff.is_some() {
         c.push(FRICTION_COLUMN);
+        c.push(ColumnSpec::new(
+            "feedforward_fault",
+            "-",
+            "last sample refused (1) or accepted (0)",
+        ));
+        c.push(ColumnSpec::new(
+            "feedforward_faults",
+            "-",
+            "samples refused so far",
+        ));
     }
     c
 }
@@ -152,7 +183,25 @@ impl Oracle {
             }
             ControllerKind::OpenLoop => (Direct::OpenLoop, Vec::new()),
             ControllerKind::Afc { sampled, .. } => {
-                let prefilter = sampled.prefilter.map(|f| (f, [0.0; AFC_MAX_ORDER]));
+                let prefilter = sampled
+                    .prefilter
+                    .map(|f| (f, [0.0; AFC_MAX_ORDER], FaultState::new(), 0.0));
+                let with_prefilter = |columns: &[ColumnSpec]| {
+                    let mut c = columns.to_vec();
+                    if sampled.prefilter.is_some() {
+                        c.push(ColumnSpec::new(
+                            "prefilter_fault",
+                            "-",
+                            "last sample refused (1) or accepted (0)",
+                        ));
+                        c.push(ColumnSpec::new(
+                            "prefilter_faults",
+                            "-",
+                            "samples refused so far",
+                        ));
+                    }
+                    c
+                };
                 match sampled.form {
                     AfcForm::Adaptive => (
                         Direct::Afc {
@@ -162,7 +211,7 @@ impl Oracle {
                             u_bar: 0.0,
                             omega: 0.0,
                         },
-                        AFC_COLUMNS.to_vec(),
+                        with_prefilter(AFC_COLUMNS),
                     ),
                     AfcForm::Ltv => (
                         Direct::AfcLtv {
@@ -172,7 +221,7 @@ impl Oracle {
                             u_bar: 0.0,
                             omega: 0.0,
                         },
-                        AFC_LTV_COLUMNS.to_vec(),
+                        with_prefilter(AFC_LTV_COLUMNS),
                     ),
                 }
             }
@@ -197,8 +246,23 @@ impl Oracle {
 fn filtered(prefilter: &mut Option<Filter>, u_bar: f64) -> f64 {
     match prefilter {
         None => u_bar,
-        Some((f, x)) => f.step(x, u_bar),
+        Some((f, x, fault, last)) => {
+            if !u_bar.is_finite() {
+                fault.reject(FaultKind::NotFinite, 0.0);
+                return *last;
+            }
+            *last = f.step(x, u_bar);
+            fault.accept(u_bar);
+            *last
+        }
     }
+}
+
+fn prefilter_faults(prefilter: &Option<Filter>) -> Vec<f64> {
+    prefilter
+        .iter()
+        .flat_map(|(_, _, fault, _)| [fault.flag(), fault.count_value()])
+        .collect()
 }
 
 fn plus_feedforward(
@@ -286,13 +350,20 @@ impl Controller for Oracle {
 
     fn telemetry(&self, out: &mut [f64]) {
         let flag = |b: bool| if b { 1.0 } else { 0.0 };
-        let force = |ff: &Option<Feedforward>| ff.as_ref().map(|(_, s)| s.force);
+        let faults = |f: &eccentric::FaultState<f64>| [f.flag(), f.count_value()];
+        let force = |ff: &Option<Feedforward>| {
+            ff.as_ref()
+                .map(|(_, s)| [s.force, s.fault.flag(), s.fault.count_value()])
+                .into_iter()
+                .flatten()
+        };
         let mut values: Vec<f64> = match &self.direct {
             Direct::Aec {
                 state, feedforward, ..
             } => {
                 let s = state;
                 let mut v = vec![s.z1_hat, s.theta_hat, s.z2_hat, s.v_hat, s.mode.s()];
+                v.extend(faults(&s.fault));
                 v.extend(force(feedforward));
                 v
             }
@@ -300,6 +371,7 @@ impl Controller for Oracle {
                 state, feedforward, ..
             } => {
                 let mut v = vec![state.integral, flag(state.saturated)];
+                v.extend(faults(&state.fault));
                 v.extend(force(feedforward));
                 v
             }
@@ -308,10 +380,11 @@ impl Controller for Oracle {
                 state,
                 u_bar,
                 omega,
+                prefilter,
                 ..
             } => {
                 let s = state;
-                vec![
+                let mut v = vec![
                     s.theta[0],
                     s.theta[1],
                     s.error,
@@ -320,18 +393,35 @@ impl Controller for Oracle {
                     s.estimate,
                     *u_bar,
                     *omega,
-                ]
+                    s.fault.flag(),
+                    s.fault.count_value(),
+                ];
+                v.extend(prefilter_faults(prefilter));
+                v
             }
             Direct::AfcLtv {
                 state,
                 u_bar,
                 omega,
+                prefilter,
                 ..
             } => {
                 let (s, th) = (state, state.theta());
-                vec![
-                    th[0], th[1], s.error, s.x_c[0], s.x_c[1], s.b[0], s.b[1], *u_bar, *omega,
-                ]
+                let mut v = vec![
+                    th[0],
+                    th[1],
+                    s.error,
+                    s.x_c[0],
+                    s.x_c[1],
+                    s.b[0],
+                    s.b[1],
+                    *u_bar,
+                    *omega,
+                    s.fault.flag(),
+                    s.fault.count_value(),
+                ];
+                v.extend(prefilter_faults(prefilter));
+                v
             }
             Direct::Repetitive { state, .. } => {
                 let s = state;
@@ -342,6 +432,8 @@ impl Controller for Oracle {
                     s.interval,
                     s.phi,
                     flag(s.guarded),
+                    s.fault.flag(),
+                    s.fault.count_value(),
                 ]
             }
         };
