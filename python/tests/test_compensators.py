@@ -202,7 +202,7 @@ def rust_reference(tmp_path_factory):
 
     out = tmp_path_factory.mktemp("rust-reference")
     subprocess.run(
-        ["cargo", "test", "-q", "-p", "eccentric-sim", "--test", "python_reference"],
+        ["cargo", "test", "-q", "--workspace", "--test", "python_reference"],
         cwd=REPO, check=True, env=dict(os.environ, ECCENTRIC_PYTHON_REFERENCE=str(out)),
     )
     from conftest import read_csv_columns

@@ -186,7 +186,11 @@ fn rows_hold_what_metrics_json_holds() {
         assert_eq!(Some(*v), json.as_f64(), "{name}");
         checked += 1;
     }
-    assert_eq!(checked, 8 * 3 + 5);
+    // Every quantifier of the three windows, and every final telemetry value (the AEC's
+    // estimates and its fault record).
+    let finals = want["final"].as_object().map_or(0, |m| m.len());
+    assert!(finals >= 7, "{finals}");
+    assert_eq!(checked, 8 * 3 + finals);
     assert_eq!(rows[0][2], Cell::Text("aec".into()));
     assert_eq!(rows[0][3], Cell::Flag(true));
     assert_eq!(rows[0][6], Cell::Count(want["samples"].as_u64().unwrap()));
