@@ -4,6 +4,8 @@
 //! eccentric run FILE --out DIR        traces, metrics.json and plots of one scenario
 //! eccentric reproduce [--out DIR]     every paper scenario, and report.md with the claims
 //! eccentric check FILE...             validate scenario files without running them
+//! eccentric sweep FILE --set P=V… --out DIR   a parameter grid, one row of metrics per run
+//! eccentric sweep-merge DIR… --out DIR   join the shards of a sweep
 //! eccentric identify LOG.csv ... --out DIR   a drive log's periodic disturbance (docs/identify.md)
 //! ```
 //!
@@ -20,6 +22,8 @@ use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
+
+mod sweep;
 
 #[derive(Parser)]
 #[command(
@@ -61,6 +65,11 @@ enum Command {
         #[arg(required = true)]
         files: Vec<PathBuf>,
     },
+    /// Run a scenario over a grid of field values (and noise seeds), in parallel:
+    /// DIR/sweep.csv, one row of metrics per run (docs/sweep.md).
+    Sweep(sweep::SweepArgs),
+    /// Join the output folders of a sweep's shards into one.
+    SweepMerge(sweep::MergeArgs),
     /// Identify the position-periodic disturbance in a drive's log (CSV): orders,
     /// amplitudes and phases with intervals, report and firmware tables (docs/identify.md).
     Identify(Box<identify::Args>),
@@ -94,6 +103,8 @@ fn main() -> ExitCode {
         Command::Run { file, out, quiet } => run(&file, &out, quiet),
         Command::Reproduce { out, scenarios } => reproduce(&out, scenarios),
         Command::Check { files } => check(&files),
+        Command::Sweep(args) => sweep::sweep(args),
+        Command::SweepMerge(args) => sweep::sweep_merge(args),
         Command::Identify(args) => identify::run(&args),
     };
     match result {
