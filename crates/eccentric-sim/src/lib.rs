@@ -31,4 +31,5 @@ pub mod scenario;
 pub mod sensor;
 pub mod simulate;
 pub mod spectrum;
+pub mod table_format;
 pub mod trace;

@@ -16,8 +16,9 @@
 //!
 //! Each returns a [`Calibration`]: the table, how the firmware reads it, how long the
 //! procedure took (simulated seconds), and the table's error against the true
-//! disturbance ([`TableError`]). [`table_file`] saves and loads tables in the firmware's
-//! formats.
+//! disturbance ([`TableError`]). The tables are saved and loaded in the firmware's
+//! formats by [`crate::table_format`] ([`odrive::map_json`], [`moteus::MoteusRun::cfg`]),
+//! as firmware persists them, and a scenario's `calibration = "file"` loads them back.
 //!
 //! ## Sign
 //!
@@ -27,7 +28,6 @@
 
 pub mod moteus;
 pub mod odrive;
-pub mod table_file;
 
 use eccentric::lookup_table::{Interpolation, LookupTable, LookupTableParams};
 

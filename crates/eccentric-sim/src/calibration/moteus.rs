@@ -165,6 +165,15 @@ pub struct MoteusRun {
     pub reverse: Vec<f64>,
 }
 
+impl MoteusRun {
+    /// The table as moteus persists it: the `conf set` lines of the codes and the scale
+    /// ([`crate::table_format::moteus_cfg`]); read back, it gives `code · scale` at
+    /// `2π i/1024`, the table this run reads.
+    pub fn cfg(&self) -> String {
+        crate::table_format::moteus_cfg(self.scale, &self.codes)
+    }
+}
+
 /// The table the firmware stores from the bin means: int8 codes and the scale, and the
 /// values it reads, `code · scale` in `float`.
 pub fn quantize(average: &[f64]) -> Result<(Vec<i8>, f64, Vec<f64>), CalibrationError> {

@@ -278,6 +278,22 @@ pub fn calibrate(
     })
 }
 
+/// The map as ODrive persists it (`controller.config.anticogging.cogging_map`, `float`),
+/// as JSON ([`crate::table_format::odrive_json`]), or `None` unless the table has ODrive's
+/// 3600 entries. Entry `i` is the torque that held the rotor at the bin's start and acts
+/// on `[i, i+1)/3600` of a turn; read back with the truncating read, whose bins the
+/// reader centres on its samples at `2π(i + ½)/3600`, it lands on the same bins.
+pub fn map_json(calibration: &Calibration) -> Option<String> {
+    (calibration.table.len() == crate::table_format::ODRIVE_ENTRIES).then(|| {
+        let values: Vec<f32> = calibration.table.iter().map(|&v| v as f32).collect();
+        crate::table_format::odrive_json(
+            &values,
+            "N m",
+            crate::table_format::ODRIVE_CALIBRATED_INDEXING,
+        )
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

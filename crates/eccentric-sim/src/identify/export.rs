@@ -1,9 +1,11 @@
 //! Exports of the identified `d(x)` in the forms firmware loads, and their readers.
 //!
 //! Every table holds `d(x)`, the periodic part of the torque column: the value a
-//! feedforward *adds* to the command (see [`super`] for the sign). The readers turn a
-//! file back into `(angle, value)` samples, so that a lookup-table compensator can load
-//! them (`calibration = "file"`); each round-trips to the format's quantisation (tested).
+//! feedforward *adds* to the command (see [`super`] for the sign). The formats are those
+//! of [`crate::table_format`], which writes and reads them for the whole laboratory (its
+//! readers are re-exported here under their names): a lookup-table compensator loads
+//! these files (`calibration = "file"`), and each round-trips to the format's
+//! quantisation (tested).
 //!
 //! | export | file | entries, angle of entry `i` | value |
 //! |---|---|---|---|
@@ -40,115 +42,28 @@ use super::model::Fit;
 use std::f64::consts::TAU;
 use std::fmt::Write as _;
 
-/// An `(angle, value)` sample of `d(x)`.
-pub type Sample = (f64, f64);
-
-/// Entries of ODrive's cogging map.
-pub const ODRIVE_ENTRIES: usize = 3600;
-/// Entries of moteus's cogging table.
-pub const MOTEUS_ENTRIES: usize = 1024;
-
-/// Why an export could not be read back.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("line {line}: {message}")]
-pub struct ReadError {
-    /// 1-based line (0 for the whole file).
-    pub line: usize,
-    /// What is wrong.
-    pub message: String,
-}
-
-fn err(line: usize, message: impl Into<String>) -> ReadError {
-    ReadError {
-        line,
-        message: message.into(),
-    }
-}
+pub use crate::table_format::{
+    MOTEUS_ENTRIES, ODRIVE_ENTRIES, ReadError, Sample, read_moteus_cfg, read_odrive_json,
+    read_table_csv,
+};
 
 /// `table.csv`: `angle,value`, `n` rows, angle `2π i/n`.
 pub fn table_csv(fit: &Fit, n: usize) -> String {
-    let mut s = String::with_capacity(n * 40);
-    s.push_str("angle,value\n");
-    let mut a = ryu::Buffer::new();
-    let mut b = ryu::Buffer::new();
-    for i in 0..n {
-        let x = TAU * i as f64 / n as f64;
-        let _ = writeln!(s, "{},{}", a.format(x), b.format(fit.disturbance(x)));
-    }
-    s
+    let samples: Vec<Sample> = (0..n)
+        .map(|i| {
+            let x = TAU * i as f64 / n as f64;
+            (x, fit.disturbance(x))
+        })
+        .collect();
+    crate::table_format::table_csv(&samples)
 }
 
-/// Reads `table.csv` (header `angle,value`, then one sample a line).
-pub fn read_table_csv(text: &str) -> Result<Vec<Sample>, ReadError> {
-    let mut lines = text.lines().enumerate();
-    match lines.next() {
-        Some((_, h)) if h.split(',').map(str::trim).eq(["angle", "value"]) => {}
-        _ => return Err(err(1, "the header must be `angle,value`")),
-    }
-    let mut out = Vec::new();
-    for (i, line) in lines {
-        if line.trim().is_empty() {
-            continue;
-        }
-        let mut f = line.split(',').map(str::trim);
-        let (Some(a), Some(v), None) = (f.next(), f.next(), f.next()) else {
-            return Err(err(i + 1, "a row is `angle,value`"));
-        };
-        let parse = |s: &str| {
-            s.parse::<f64>()
-                .ok()
-                .filter(|v| v.is_finite())
-                .ok_or_else(|| err(i + 1, format!("`{s}` is not a finite number")))
-        };
-        out.push((parse(a)?, parse(v)?));
-    }
-    if out.is_empty() {
-        return Err(err(0, "the table has no rows"));
-    }
-    Ok(out)
-}
-
-/// ODrive's map as JSON: 3600 `f32` values in index order.
+/// ODrive's map as JSON: 3600 `f32` values in index order, `d(x)` at each bin's middle.
 pub fn odrive_json(fit: &Fit, unit: &str) -> String {
     let values: Vec<f32> = (0..ODRIVE_ENTRIES)
         .map(|i| fit.disturbance(TAU * (i as f64 + 0.5) / ODRIVE_ENTRIES as f64) as f32)
         .collect();
-    let v = serde_json::json!({
-        "format": "ODrive 0.5 controller.config.anticogging.cogging_map",
-        "entries": ODRIVE_ENTRIES,
-        "unit": unit,
-        "indexing": "entry i is added to the torque setpoint while the encoder position is in [i, i+1)/3600 of a turn; its value is d(x) at the middle, 2π(i+½)/3600 rad",
-        "cogging_map": values,
-    });
-    serde_json::to_string_pretty(&v).unwrap_or_default() + "\n"
-}
-
-/// Reads the ODrive JSON back: samples at `2π(i + ½)/3600`.
-pub fn read_odrive_json(text: &str) -> Result<Vec<Sample>, ReadError> {
-    let v: serde_json::Value =
-        serde_json::from_str(text).map_err(|e| err(e.line(), e.to_string()))?;
-    let map = v
-        .get("cogging_map")
-        .and_then(|m| m.as_array())
-        .ok_or_else(|| err(0, "no `cogging_map` array"))?;
-    if map.len() != ODRIVE_ENTRIES {
-        return Err(err(
-            0,
-            format!(
-                "`cogging_map` has {} entries, ODrive's has {ODRIVE_ENTRIES}",
-                map.len()
-            ),
-        ));
-    }
-    map.iter()
-        .enumerate()
-        .map(|(i, e)| {
-            let value = e
-                .as_f64()
-                .ok_or_else(|| err(0, format!("cogging_map[{i}] is not a number")))?;
-            Ok((TAU * (i as f64 + 0.5) / ODRIVE_ENTRIES as f64, value))
-        })
-        .collect()
+    crate::table_format::odrive_json(&values, unit, crate::table_format::ODRIVE_MIDPOINT_INDEXING)
 }
 
 /// moteus's scale and `int8` table for `d(x)/torque_constant`.
@@ -174,61 +89,7 @@ pub fn moteus_table(fit: &Fit, torque_constant: f64) -> (f64, Vec<i8>) {
 /// The `conf set` lines that load the table into moteus.
 pub fn moteus_cfg(fit: &Fit, torque_constant: f64) -> String {
     let (scale, table) = moteus_table(fit, torque_constant);
-    let mut s = String::with_capacity(MOTEUS_ENTRIES * 36);
-    let mut b = ryu::Buffer::new();
-    let _ = writeln!(s, "conf set motor.cogging_dq_scale {}", b.format(scale));
-    for (i, v) in table.iter().enumerate() {
-        let _ = writeln!(s, "conf set motor.cogging_dq_comp.{i} {v}");
-    }
-    s.push_str("conf write\n");
-    s
-}
-
-/// Reads a moteus `.cfg` back into samples at `2π i/1024` (value `scale · table[i]`).
-pub fn read_moteus_cfg(text: &str) -> Result<Vec<Sample>, ReadError> {
-    let mut scale = None;
-    let mut table: Vec<Option<i8>> = vec![None; MOTEUS_ENTRIES];
-    for (i, line) in text.lines().enumerate() {
-        let line = line.trim();
-        if line.is_empty() || line == "conf write" {
-            continue;
-        }
-        let mut w = line.split_whitespace();
-        let (Some("conf"), Some("set"), Some(key), Some(value), None) =
-            (w.next(), w.next(), w.next(), w.next(), w.next())
-        else {
-            return Err(err(i + 1, format!("`{line}` is not `conf set KEY VALUE`")));
-        };
-        if key == "motor.cogging_dq_scale" {
-            scale = Some(
-                value
-                    .parse::<f64>()
-                    .ok()
-                    .filter(|v| v.is_finite())
-                    .ok_or_else(|| err(i + 1, "the scale is not a finite number"))?,
-            );
-        } else if let Some(idx) = key.strip_prefix("motor.cogging_dq_comp.") {
-            let idx: usize = idx
-                .parse()
-                .ok()
-                .filter(|k| *k < MOTEUS_ENTRIES)
-                .ok_or_else(|| err(i + 1, format!("`{key}`: the index must be 0 … 1023")))?;
-            table[idx] = Some(
-                value
-                    .parse::<i8>()
-                    .map_err(|_| err(i + 1, format!("`{value}` is not an int8")))?,
-            );
-        }
-    }
-    let scale = scale.ok_or_else(|| err(0, "no motor.cogging_dq_scale"))?;
-    table
-        .iter()
-        .enumerate()
-        .map(|(i, v)| {
-            let v = v.ok_or_else(|| err(0, format!("motor.cogging_dq_comp.{i} is missing")))?;
-            Ok((TAU * i as f64 / MOTEUS_ENTRIES as f64, scale * f64::from(v)))
-        })
-        .collect()
+    crate::table_format::moteus_cfg(scale, &table)
 }
 
 /// A C header with `d(x)` at `n` angles `2π i/n`.
@@ -327,7 +188,10 @@ pub fn read_disturbance_toml(text: &str, n: usize) -> Result<Vec<Sample>, ReadEr
         let line = e.span().map_or(0, |s| {
             text[..s.start.min(text.len())].lines().count().max(1)
         });
-        err(line, e.message().to_owned())
+        ReadError {
+            line,
+            message: e.message().to_owned(),
+        }
     })?;
     let d = f.disturbance;
     Ok((0..n)
