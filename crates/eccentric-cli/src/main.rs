@@ -5,6 +5,7 @@
 //! eccentric reproduce [--out DIR]     every paper scenario, and report.md with the claims
 //! eccentric check FILE...             validate scenario files without running them
 //! eccentric identify LOG.csv ... --out DIR   a drive log's periodic disturbance (docs/identify.md)
+//! eccentric suite DIR --out OUT       every scenario × every compensator into one table
 //! ```
 //!
 //! Exit codes: 0 success, 2 invalid input (a scenario file or the command line), 1 any
@@ -64,9 +65,13 @@ enum Command {
     /// Identify the position-periodic disturbance in a drive's log (CSV): orders,
     /// amplitudes and phases with intervals, report and firmware tables (docs/identify.md).
     Identify(Box<identify::Args>),
+    /// Run every scenario of a folder with every compensator it lists into one table:
+    /// OUT/suite.md, OUT/suite.csv and figures (README, "The suite").
+    Suite(suite::Args),
 }
 
 mod identify;
+mod suite;
 
 /// A failure and its exit code.
 enum Failure {
@@ -95,6 +100,7 @@ fn main() -> ExitCode {
         Command::Reproduce { out, scenarios } => reproduce(&out, scenarios),
         Command::Check { files } => check(&files),
         Command::Identify(args) => identify::run(&args),
+        Command::Suite(args) => suite::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

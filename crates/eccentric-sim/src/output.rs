@@ -91,7 +91,12 @@ pub fn run_metrics(scenario: &Scenario, run: &Run) -> Value {
             last.insert(spec.name.to_string(), json!(v));
         }
     }
+    let cost = scenario.controller(&run.controller).map(|c| c.kind.cost());
     json!({
+        "calibration_time_s": cost.as_ref().and_then(|c| c.calibration_time),
+        "table_rms_error": cost.as_ref().and_then(|c| c.table_rms_error),
+        "table_relative_error": cost.as_ref().and_then(|c| c.table_relative_error),
+        "memory_bytes": cost.as_ref().map(|c| c.memory_bytes),
         "completed": run.result.stop.is_none(),
         "stopped_at": run.result.stop.as_ref().map(|s| s.t),
         "stop_reason": run.result.stop.as_ref().map(|s| s.reason.to_string()),

@@ -28,6 +28,7 @@
 
 pub mod moteus;
 pub mod odrive;
+pub mod setup;
 
 use eccentric::lookup_table::{Interpolation, LookupTable, LookupTableParams};
 

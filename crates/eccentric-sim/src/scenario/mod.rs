@@ -14,9 +14,11 @@ mod source;
 
 pub use source::{Document, FieldPath, ScenarioError, Segment, line_column};
 
+use crate::calibration::setup::{PreparedTable, TableSource};
 use crate::controller::{Adapted, AfcSpec, Controller, OpenLoop, SampledAfc};
 use crate::design::k1::K1Design;
 use crate::design::k2::{K2Design, Weight};
+use crate::machine::MachineRotor;
 use crate::plant::{
     EccentricRig, FirstOrderRotor, LtiPlant, Plant, PlantKind, RigidRotor, TwoMassSpringDamper,
 };
@@ -29,6 +31,8 @@ use eccentric::aec::{AecConfig, AecState};
 use eccentric::friction::{
     FrictionCompensated, FrictionCompensatedState, FrictionFeedforwardConfig,
 };
+use eccentric::harmonic_afc::{HarmonicAfcConfig, HarmonicAfcState};
+use eccentric::lookup_table::{LookupTableConfig, LookupTableState};
 use eccentric::pi::{PiConfig, PiState};
 use eccentric::repetitive::{RepetitiveConfig, RepetitiveState};
 use rayon::prelude::*;
@@ -75,6 +79,9 @@ pub enum PlantSpec {
     },
     /// `J dω/dt + D ω = B_u u + B_v v1(θ)`, `ω = x + v2(θ)` (Wu, She & Cai, eq. (20)).
     FirstOrder(FirstOrderRotor),
+    /// A rigid rotor whose disturbance drifts or which takes a load step
+    /// (`[disturbance] drift`, `load`).
+    Machine(MachineRotor),
 }
 
 /// The model an LTI plant was built from.
@@ -94,6 +101,7 @@ impl PlantSpec {
             PlantSpec::Rig(p) => p,
             PlantSpec::Lti { plant, .. } => plant.as_ref(),
             PlantSpec::FirstOrder(p) => p,
+            PlantSpec::Machine(p) => p,
         }
     }
 }
@@ -155,6 +163,40 @@ pub enum ControllerKind {
         /// How `K1` and `K2` were obtained.
         design: Box<RepetitiveDesign>,
     },
+    /// The incumbent: a lookup table added to the PI speed loop, calibrated (or loaded)
+    /// when the scenario was read.
+    LookupTable {
+        /// The speed loop.
+        pi: PiConfig<f64>,
+        /// Where the table came from.
+        source: Box<TableSource>,
+        /// The table, its calibration time and error, its persisted file.
+        prepared: Box<PreparedTable>,
+    },
+    /// Guo & Bodson's AFC per order of the shaft angle behind the PI speed loop.
+    HarmonicAfc {
+        /// Validated configuration (up to [`HARMONIC_AFC_MAX_ORDERS`] orders).
+        config: Box<HarmonicAfc>,
+    },
+}
+
+/// The harmonic AFC of a scenario: over the PI, up to [`HARMONIC_AFC_MAX_ORDERS`] orders.
+pub type HarmonicAfc = HarmonicAfcConfig<PiConfig<f64>, f64, HARMONIC_AFC_MAX_ORDERS>;
+
+/// The most orders a scenario's harmonic AFC adapts.
+pub const HARMONIC_AFC_MAX_ORDERS: usize = 16;
+
+/// What a compensator costs to set up and to hold, for `metrics.json` and the suite.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Cost {
+    /// Simulated time of its calibration (s), if it has one.
+    pub calibration_time: Option<f64>,
+    /// The table's RMS error against the true disturbance (N m), if it has a table.
+    pub table_rms_error: Option<f64>,
+    /// That error over the disturbance's RMS.
+    pub table_relative_error: Option<f64>,
+    /// Bytes a drive holds for it in `f32`: configuration, state and table storage.
+    pub memory_bytes: usize,
 }
 
 /// The designs behind a repetitive compensator's `K1` and `K2`, when the scenario asked
@@ -216,6 +258,62 @@ impl ControllerKind {
                 let state = RepetitiveState::new(config, buffer)
                     .expect("a buffer of `state_len()` slots is the length the state needs");
                 Box::new(Adapted::new(config.clone(), state).with_stall_timeout(*stall_timeout))
+            }
+            ControllerKind::LookupTable { pi, prepared, .. } => Box::new(Adapted::new(
+                LookupTableConfig::new(*pi, prepared.table.clone()),
+                LookupTableState::new(PiState::default()),
+            )),
+            ControllerKind::HarmonicAfc { config } => Box::new(Adapted::new(
+                **config,
+                HarmonicAfcState::new(PiState::default()),
+            )),
+        }
+    }
+
+    /// Its set-up and memory cost. Memory is what a drive holds in `f32`: the core's
+    /// configuration and state types at `f32` (`size_of`), plus a table's storage as the
+    /// firmware keeps it; a harmonic AFC is counted with exactly its orders (the size at
+    /// one and two orders gives the size per order). The AEC and the PI are counted as
+    /// `f32` configurations too; the AFC and the repetitive compensator, whose sizes
+    /// depend on their designs, at `f64` as the laboratory holds them.
+    pub fn cost(&self) -> Cost {
+        use std::mem::size_of;
+        type Pi32 = PiConfig<f32>;
+        type PiState32 = PiState<f32>;
+        let pi = size_of::<Pi32>() + size_of::<PiState32>();
+        let none = |memory_bytes| Cost {
+            calibration_time: None,
+            table_rms_error: None,
+            table_relative_error: None,
+            memory_bytes,
+        };
+        match self {
+            ControllerKind::LookupTable { prepared, .. } => Cost {
+                calibration_time: prepared.calibration_time,
+                table_rms_error: Some(prepared.error.rms),
+                table_relative_error: Some(prepared.error.relative),
+                memory_bytes: size_of::<LookupTableConfig<Pi32, [f32; 0], f32>>()
+                    + size_of::<LookupTableState<PiState32, f32>>()
+                    + prepared.table_bytes,
+            },
+            ControllerKind::HarmonicAfc { config } => {
+                let one = size_of::<HarmonicAfcConfig<Pi32, f32, 1>>()
+                    + size_of::<HarmonicAfcState<PiState32, f32, 1>>();
+                let two = size_of::<HarmonicAfcConfig<Pi32, f32, 2>>()
+                    + size_of::<HarmonicAfcState<PiState32, f32, 2>>();
+                none(one + (config.orders().len() - 1) * (two - one))
+            }
+            ControllerKind::Pi { .. } => none(pi),
+            ControllerKind::OpenLoop => none(0),
+            ControllerKind::Aec { .. } => {
+                none(size_of::<AecConfig<f32>>() + size_of::<AecState<f32>>())
+            }
+            ControllerKind::WithFrictionFeedforward { inner, .. } => {
+                none(inner.cost().memory_bytes + size_of::<FrictionFeedforwardConfig<f32>>())
+            }
+            ControllerKind::Afc { sampled, .. } => none(size_of_val(&**sampled)),
+            ControllerKind::Repetitive { config, .. } => {
+                none(size_of_val(config) + config.state_len() * size_of::<f64>())
             }
         }
     }

@@ -11,7 +11,7 @@
 //! One file per section (`simulation`, `plant`, `disturbance`, `reference`, `sensor`,
 //! `controller`, `metrics`, `panel`), per plant family that has its own fields (`lti`,
 //! `first_order`) and per compensator type (`aec`, `pi`, `open_loop`, `afc`,
-//! `repetitive`, and the `friction` feedforward the AEC and the PI take); the serde
+//! `repetitive`, `lookup_table`, `harmonic_afc`, and the `friction` feedforward the AEC and the PI take); the serde
 //! defaults they share are in `defaults`.
 
 mod aec;
@@ -21,6 +21,8 @@ mod defaults;
 mod disturbance;
 mod first_order;
 mod friction;
+mod harmonic_afc;
+mod lookup_table;
 mod lti;
 mod metrics;
 mod open_loop;
@@ -195,10 +197,10 @@ pub(super) fn scenario(doc: &Document<'_>, origin: &Path) -> Result<Scenario, Sc
     } else {
         reference::reference(&ck, &FieldPath::root("reference"))?
     };
-    let disturbance = disturbance::disturbance(doc, &ck)?;
-    let plant = plant::plant(&ck, disturbance, &reference)?;
+    let (disturbance, machine) = disturbance::disturbance(doc, &ck, origin)?;
+    let plant = machine.apply(doc, plant::plant(&ck, disturbance, &reference)?)?;
     let sensor = sensor::sensor(&ck)?;
-    let controllers = controller::controllers(&ck, &simulation, &plant)?;
+    let controllers = controller::controllers(&ck, &simulation, &plant, &sensor, origin)?;
     let windows = metrics::windows(&ck, &simulation)?;
     let panels = panel::panels(doc, &plant, &controllers)?;
     Ok(Scenario {
@@ -235,7 +237,7 @@ mod tests {
     fn unknown_types_list_the_dispatch_table() {
         assert_eq!(
             names(CONTROLLER_TYPES),
-            "aec, pi, open_loop, afc, repetitive"
+            "aec, pi, open_loop, afc, repetitive, lookup_table, harmonic_afc"
         );
         assert_eq!(
             names(PLANT_TYPES),

@@ -2,11 +2,16 @@
 //! the parser of its own file, which builds its configuration through the core's
 //! validated constructors.
 
-use super::{Check, Dispatch, aec, afc, dispatch, open_loop, pi, repetitive, required};
+use super::{
+    Check, Dispatch, aec, afc, dispatch, harmonic_afc, lookup_table, open_loop, pi, repetitive,
+    required,
+};
 use crate::scenario::source::{Document, FieldPath, ScenarioError};
 use crate::scenario::{ControllerKind, ControllerSpec, PlantSpec};
+use crate::sensor::SensorConfig;
 use crate::simulate::Simulation;
 use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
 use toml::Spanned;
 use toml::de::DeValue;
 
@@ -19,6 +24,19 @@ pub(super) struct Controllers<'s, 'd, 'a> {
     pub sim: &'s Simulation,
     /// The plant (for defaults such as its inertia).
     pub plant: &'s PlantSpec,
+    /// The sensor (what the loop measures: a calibration runs through it).
+    pub sensor: &'s SensorConfig,
+    /// The scenario file (paths in it are relative to its folder).
+    pub origin: &'s Path,
+}
+
+impl Controllers<'_, '_, '_> {
+    /// `path` relative to the scenario file's folder (as given if absolute).
+    pub fn relative(&self, path: &str) -> PathBuf {
+        self.origin
+            .parent()
+            .map_or_else(|| PathBuf::from(path), |d| d.join(path))
+    }
 }
 
 /// A compensator parser: the `[[controller]]` table `item` at `cp`.
@@ -35,6 +53,8 @@ pub(super) const CONTROLLER_TYPES: Dispatch<ControllerParser> = &[
     ("open_loop", open_loop::parse),
     ("afc", afc::parse),
     ("repetitive", repetitive::parse),
+    ("lookup_table", lookup_table::parse),
+    ("harmonic_afc", harmonic_afc::parse),
 ];
 
 /// The fields every `[[controller]]` table has besides its type's own.
@@ -74,9 +94,17 @@ pub(super) fn controllers(
     ck: &Check<'_, '_>,
     sim: &Simulation,
     plant: &PlantSpec,
+    sensor: &SensorConfig,
+    origin: &Path,
 ) -> Result<Vec<ControllerSpec>, ScenarioError> {
     let doc = ck.doc;
-    let cx = Controllers { ck, sim, plant };
+    let cx = Controllers {
+        ck,
+        sim,
+        plant,
+        sensor,
+        origin,
+    };
     let p = FieldPath::root("controller");
     let value = required(doc, &p)?;
     let DeValue::Array(items) = value.get_ref() else {
