@@ -151,6 +151,11 @@ impl Oracle {
                 return Self::with(inner, Some((*feedforward, FrictionFeedforwardState::new())));
             }
             ControllerKind::OpenLoop => (Direct::OpenLoop, Vec::new()),
+            // The paper scenarios this test reads (scenarios/*.toml, not scenarios/suite/)
+            // have neither; the suite's rows are checked against the incumbent's figures.
+            ControllerKind::LookupTable { .. } | ControllerKind::HarmonicAfc { .. } => {
+                panic!("no hand-composed oracle for the suite's compensators yet")
+            }
             ControllerKind::Afc { sampled, .. } => {
                 let prefilter = sampled.prefilter.map(|f| (f, [0.0; AFC_MAX_ORDER]));
                 match sampled.form {
