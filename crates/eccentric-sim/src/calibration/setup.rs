@@ -337,13 +337,24 @@ mod tests {
         table_format::write_file(&path, &table_format::table_csv(&samples)).unwrap();
         let source = TableSource::File(path);
         let sensor = SensorConfig::default();
-        for (read, bound) in [
-            (Interpolation::Linear, 1e-4),
-            (Interpolation::Nearest, 3e-3),
-            (Interpolation::Truncate, 3e-3),
+        // A centred step read errs by a uniform shift of ±Δ/2: order k keeps
+        // k Δ/√12 of its amplitude (RMS), to first order.
+        let dx = std::f64::consts::TAU / n as f64;
+        let step = |k: f64| (k * dx).powi(2) / 12.0;
+        let stepped = ((0.02f64.powi(2) * step(12.0) + 0.01f64.powi(2) * step(18.0))
+            / (0.02f64.powi(2) + 0.01f64.powi(2)))
+        .sqrt();
+        for (read, want, tolerance) in [
+            (Interpolation::Linear, 0.0, 1e-4),
+            (Interpolation::Nearest, stepped, 0.02 * stepped),
+            (Interpolation::Truncate, stepped, 0.02 * stepped),
         ] {
             let p = prepare(&source, &use_(Some(read), 0.0), &r, &pi(), sensor, 1e-3).unwrap();
-            assert!(p.error.relative < bound, "{read:?}: {:?}", p.error);
+            assert!(
+                (p.error.relative - want).abs() < tolerance,
+                "{read:?}: {} vs {want}",
+                p.error.relative
+            );
             assert_eq!((p.table_bytes, p.calibration_time), (4 * n, None));
         }
         // Shifted by δ: order k keeps |e^{−jkδ} − 1| = 2|sin(kδ/2)| of its amplitude.
@@ -398,7 +409,10 @@ mod tests {
             1e-3,
         )
         .unwrap();
-        assert_eq!(with.table.entries(), without.table.entries());
+        // The firmware multiplies code and scale in f32; read back, they multiply in f64.
+        for (a, b) in with.table.entries().iter().zip(without.table.entries()) {
+            assert!((a - b).abs() <= 1e-6 * b.abs(), "{a} vs {b}");
+        }
         assert_eq!(with.table_bytes, 1028);
         assert_eq!(with.calibration_time, Some(settings.duration()));
         let (name, text) = with.persisted.unwrap();
