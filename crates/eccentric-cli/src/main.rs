@@ -7,6 +7,7 @@
 //! eccentric sweep FILE --set P=V… --out DIR   a parameter grid, one row of metrics per run
 //! eccentric sweep-merge DIR… --out DIR   join the shards of a sweep
 //! eccentric identify LOG.csv ... --out DIR   a drive log's periodic disturbance (docs/identify.md)
+//! eccentric suite DIR --out OUT       every scenario × every compensator into one table
 //! ```
 //!
 //! Exit codes: 0 success, 2 invalid input (a scenario file or the command line), 1 any
@@ -73,9 +74,13 @@ enum Command {
     /// Identify the position-periodic disturbance in a drive's log (CSV): orders,
     /// amplitudes and phases with intervals, report and firmware tables (docs/identify.md).
     Identify(Box<identify::Args>),
+    /// Run every scenario of a folder with every compensator it lists into one table:
+    /// OUT/suite.md, OUT/suite.csv and figures (README, "The suite").
+    Suite(suite::Args),
 }
 
 mod identify;
+mod suite;
 
 /// A failure and its exit code.
 enum Failure {
@@ -106,6 +111,7 @@ fn main() -> ExitCode {
         Command::Sweep(args) => sweep::sweep(args),
         Command::SweepMerge(args) => sweep::sweep_merge(args),
         Command::Identify(args) => identify::run(&args),
+        Command::Suite(args) => suite::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
