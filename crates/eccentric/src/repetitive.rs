@@ -1413,6 +1413,36 @@ mod tests {
         }
     }
 
+    /// An open finding (found by the property above under another seed): a burst of 14
+    /// samples, mostly NaN with three plausible samples between them, leaves the loop in
+    /// another periodic state — the command peaks at 65.6 against 23.8 fault-free and is
+    /// not back within 1 % of the fault-free run in 16 000 samples (444 revolutions). Two
+    /// NaN and a saturated sample alone recover in 38 samples. Kept as a named test, not
+    /// hidden, until the refused-sample path is understood (docs/robustness.md).
+    #[test]
+    #[ignore = "open finding: see the doc comment and docs/robustness.md"]
+    fn a_long_interleaved_nan_burst_recovers() {
+        use crate::testing::Corruption::{Glitch, Nan};
+        let faults = [
+            Nan,
+            Nan,
+            Nan,
+            Nan,
+            Nan,
+            Glitch(0.009013053221574804),
+            Nan,
+            Nan,
+            Glitch(0.0),
+            Nan,
+            Nan,
+            Glitch(0.0),
+            Nan,
+            Nan,
+        ];
+        let r = recovery(&robust::<f64>(true), 535, &faults);
+        assert!(r.finite && r.recovery <= 360, "{r:?}");
+    }
+
     /// Issue 11: one speed sample of −10³⁰ corrupted the memory for good. With a range it
     /// is refused; the memory stays inside the range whatever is accepted.
     #[test]
