@@ -13,7 +13,7 @@
 use anyhow::Context;
 use clap::{Parser, Subcommand};
 use eccentric_sim::output::{summary_table, write_outputs};
-use eccentric_sim::reproduce::{Results, ScenarioResult, Verdict, render_markdown, sections};
+use eccentric_sim::reproduce::{Results, ScenarioResult, Verdict, render_markdown, sections_timed};
 use eccentric_sim::scenario::{Scenario, ScenarioError};
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
@@ -199,14 +199,12 @@ fn reproduce(out: &Path, scenarios: Option<PathBuf>) -> Result<(), Failure> {
             (s, runs, dt)
         })
         .collect();
+    let ran = start.elapsed().as_secs_f64();
     let mut results = Results {
         out_dir: out.to_owned(),
         ..Default::default()
     };
     for (s, runs, dt) in done {
-        let sub = PathBuf::from(&s.name);
-        write_outputs(&s, &runs, &out.join(&sub))
-            .with_context(|| format!("writing the outputs of {}", s.name))?;
         println!(
             "ran {:<28} {} controller(s) in {dt:6.2} s",
             s.name,
@@ -215,14 +213,41 @@ fn reproduce(out: &Path, scenarios: Option<PathBuf>) -> Result<(), Failure> {
         results.scenarios.insert(
             s.name.clone(),
             ScenarioResult {
+                dir: PathBuf::from(&s.name),
                 scenario: s,
                 runs,
-                dir: sub,
             },
         );
     }
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
-    let secs = sections(&results);
+    // The sections read the runs, not the files: the two proceed side by side.
+    let t_after = Instant::now();
+    let ((written, write_time), timed) = rayon::join(
+        || {
+            let t0 = Instant::now();
+            let w = results
+                .scenarios
+                .par_iter()
+                .map(|(name, r)| {
+                    write_outputs(&r.scenario, &r.runs, &out.join(&r.dir))
+                        .with_context(|| format!("writing the outputs of {name}"))
+                })
+                .collect::<Result<Vec<_>, _>>();
+            (w, t0.elapsed().as_secs_f64())
+        },
+        || sections_timed(&results),
+    );
+    written?;
+    println!("time: scenarios run in {ran:.2} s");
+    println!("time: traces, metrics and figures written in {write_time:.2} s");
+    for (s, dt) in &timed {
+        println!("time: section in {dt:6.2} s: {}", s.title);
+    }
+    println!(
+        "time: writing and sections together {:.2} s",
+        t_after.elapsed().as_secs_f64()
+    );
+    let secs: Vec<_> = timed.into_iter().map(|(s, _)| s).collect();
     let md = render_markdown(&secs, &results);
     let report = out.join("report.md");
     let tmp = out.join(".report.md.partial");

@@ -247,6 +247,20 @@ pub(crate) fn unmeasured(source: &str, statement: &str, paper: &str, why: String
 /// A section none of whose scenarios was run (`eccentric reproduce --scenarios DIR` over
 /// a folder without them) is left out of the report, and not computed.
 pub fn sections(results: &Results) -> Vec<Section> {
+    sections_timed(results)
+        .into_iter()
+        .map(|(s, _)| s)
+        .collect()
+}
+
+/// [`sections`], each with the wall time it took to measure (s).
+///
+/// The sections are independent of one another, so they are measured in parallel (and
+/// each spreads its own extra runs over the cores); the order of the result, and every
+/// claim in it, is the same as measuring them one after another. A section's time is
+/// its own wall time, which overlaps the others'.
+pub fn sections_timed(results: &Results) -> Vec<(Section, f64)> {
+    use rayon::prelude::*;
     type Paper = (&'static [&'static str], fn(&Results) -> Section);
     const PAPERS: [Paper; 4] = [
         (aec_simulation::SCENARIOS, aec_simulation::section),
@@ -255,9 +269,13 @@ pub fn sections(results: &Results) -> Vec<Section> {
         (repetitive::SCENARIOS, repetitive::section),
     ];
     PAPERS
-        .iter()
+        .par_iter()
         .filter(|(names, _)| names.iter().any(|n| results.get(n).is_some()))
-        .map(|(_, section)| section(results))
+        .map(|(_, section)| {
+            let start = std::time::Instant::now();
+            let s = section(results);
+            (s, start.elapsed().as_secs_f64())
+        })
         .collect()
 }
 
