@@ -74,6 +74,25 @@ impl Rk4 {
     /// One step of length `h` from `(t, x)`; `x` is overwritten with the state at `t + h`.
     pub fn step(&mut self, f: &mut impl Rhs, t: f64, x: &mut [f64], h: f64) {
         f.eval(t, x, &mut self.k1);
+        self.later_stages(f, t, x, h);
+    }
+
+    /// [`Rk4::step`] from a state whose derivative `dx0 = f(t, x)` the caller has already
+    /// evaluated: the same result, bit for bit, with one evaluation fewer.
+    pub fn step_with_derivative(
+        &mut self,
+        f: &mut impl Rhs,
+        t: f64,
+        x: &mut [f64],
+        dx0: &[f64],
+        h: f64,
+    ) {
+        self.k1.copy_from_slice(dx0);
+        self.later_stages(f, t, x, h);
+    }
+
+    /// Stages 2–4 and the update, with `k1` in place.
+    fn later_stages(&mut self, f: &mut impl Rhs, t: f64, x: &mut [f64], h: f64) {
         axpy(&mut self.tmp, x, 0.5 * h, &self.k1);
         f.eval(t + 0.5 * h, &self.tmp, &mut self.k2);
         axpy(&mut self.tmp, x, 0.5 * h, &self.k2);
@@ -194,9 +213,36 @@ impl DormandPrince {
     ///
     /// The right-hand side may change between calls (a held command), so the
     /// first-same-as-last stage is not reused across calls.
+    pub fn advance(
+        &mut self,
+        f: &mut impl Rhs,
+        t0: f64,
+        t1: f64,
+        x: &mut [f64],
+    ) -> Result<(), OdeError> {
+        self.fsal_valid = false;
+        self.integrate(f, t0, t1, x)
+    }
+
+    /// [`DormandPrince::advance`] from a state whose derivative `dx0 = f(t0, x)` the
+    /// caller has already evaluated: the same result, bit for bit, with one evaluation
+    /// fewer.
+    pub fn advance_with_derivative(
+        &mut self,
+        f: &mut impl Rhs,
+        t0: f64,
+        t1: f64,
+        x: &mut [f64],
+        dx0: &[f64],
+    ) -> Result<(), OdeError> {
+        self.k[0].copy_from_slice(dx0);
+        self.fsal_valid = true;
+        self.integrate(f, t0, t1, x)
+    }
+
     // The stages combine seven arrays element by element; indices read clearest.
     #[allow(clippy::needless_range_loop)]
-    pub fn advance(
+    fn integrate(
         &mut self,
         f: &mut impl Rhs,
         t0: f64,
@@ -205,7 +251,6 @@ impl DormandPrince {
     ) -> Result<(), OdeError> {
         let n = x.len();
         let mut t = t0;
-        self.fsal_valid = false;
         while t < t1 {
             let mut h = self.h.min(self.max_step);
             let last = t + h >= t1 || (t1 - (t + h)) < 1e-12 * t1.abs().max(1.0);
@@ -357,6 +402,33 @@ impl Solver {
             Solver::DormandPrince(dp) => dp.advance(f, t0, t1, x),
         }
     }
+
+    /// [`Solver::advance`] from a state whose derivative `dx0 = f(t0, x)` the caller has
+    /// already evaluated: the same result, bit for bit, with one evaluation fewer.
+    pub fn advance_with_derivative(
+        &mut self,
+        f: &mut impl Rhs,
+        t0: f64,
+        t1: f64,
+        x: &mut [f64],
+        dx0: &[f64],
+    ) -> Result<(), OdeError> {
+        match self {
+            Solver::Rk4 { rk4, substeps } => {
+                let h = (t1 - t0) / f64::from(*substeps);
+                rk4.step_with_derivative(f, t0, x, dx0, h);
+                for j in 1..*substeps {
+                    rk4.step(f, t0 + f64::from(j) * h, x, h);
+                }
+                if x.iter().all(|v| v.is_finite()) {
+                    Ok(())
+                } else {
+                    Err(OdeError::NonFinite { t: t1 })
+                }
+            }
+            Solver::DormandPrince(dp) => dp.advance_with_derivative(f, t0, t1, x, dx0),
+        }
+    }
 }
 
 #[cfg(test)]
@@ -425,6 +497,43 @@ mod tests {
         assert!((x[0] - expected).abs() < 1e-5, "{} vs {expected}", x[0]);
         let (steps, _) = dp.step_counts();
         assert!(steps < 10_000, "{steps} steps");
+    }
+
+    /// Handing the solvers the first derivative changes nothing but the count of
+    /// evaluations.
+    #[test]
+    fn a_known_first_derivative_gives_the_same_step_bit_for_bit() {
+        let integrators = [
+            Integrator::Rk4 { substeps: 3 },
+            Integrator::DormandPrince {
+                rtol: 1e-9,
+                atol: 1e-12,
+                max_step: 0.01,
+            },
+        ];
+        for integrator in integrators {
+            let calls = std::cell::Cell::new(0u32);
+            let mut f = |t: f64, x: &[f64], dx: &mut [f64]| {
+                calls.set(calls.get() + 1);
+                dx[0] = x[1];
+                dx[1] = -9.0 * x[0] + t.sin();
+            };
+            let (mut a, mut b) = ([1.0, 0.5], [1.0, 0.5]);
+            let (mut sa, mut sb) = (Solver::new(integrator, 2), Solver::new(integrator, 2));
+            let mut dx0 = [0.0; 2];
+            for k in 0..50 {
+                let (t0, t1) = (k as f64 * 0.03, (k + 1) as f64 * 0.03);
+                calls.set(0);
+                sa.advance(&mut f, t0, t1, &mut a).unwrap();
+                let plain = calls.get();
+                f(t0, &b, &mut dx0);
+                calls.set(0);
+                sb.advance_with_derivative(&mut f, t0, t1, &mut b, &dx0)
+                    .unwrap();
+                assert_eq!(calls.get() + 1, plain, "{integrator:?}");
+                assert_eq!(a.map(f64::to_bits), b.map(f64::to_bits), "{integrator:?}");
+            }
+        }
     }
 
     #[test]

@@ -90,6 +90,10 @@ impl Plant for FirstOrderRotor {
         }
     }
 
+    fn motion(&self, t: f64, x: &[f64]) -> (f64, f64) {
+        (x[0], x[1] + self.output_disturbance.value(t, x[0]))
+    }
+
     fn nominal_inertia(&self) -> Option<f64> {
         Some(self.inertia)
     }

@@ -54,6 +54,14 @@ pub trait Plant: Send + Sync {
     fn derivatives(&self, t: f64, x: &[f64], u: f64, dx: &mut [f64]);
     /// The true signals at `(t, x)`.
     fn signals(&self, t: f64, x: &[f64]) -> PlantSignals;
+    /// The shaft angle and speed at `(t, x)`, `(position, velocity)` of
+    /// [`Plant::signals`]: all the angle-triggered loop needs at every integration step,
+    /// so a plant whose other signals cost more (a disturbance to evaluate) can give
+    /// these alone. The default calls [`Plant::signals`].
+    fn motion(&self, t: f64, x: &[f64]) -> (f64, f64) {
+        let s = self.signals(t, x);
+        (s.position, s.velocity)
+    }
     /// The true signals at `(t, x)` while the command `u` is held. A plant whose output
     /// depends directly on the command (direct feedthrough, such as an acceleration
     /// output) needs it; the simulator passes the command held over the interval that
@@ -66,4 +74,47 @@ pub trait Plant: Send + Sync {
     /// The inertia a model-based compensator should assume by default (kg m²), if the
     /// plant has one.
     fn nominal_inertia(&self) -> Option<f64>;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::disturbance::{Disturbance, HarmonicSeries};
+
+    /// `motion` is `(position, velocity)` of `signals`, bit for bit, for every rotor.
+    #[test]
+    fn motion_is_the_position_and_velocity_of_the_signals() {
+        let series = |a, w, p| Disturbance::Position(HarmonicSeries::single(a, w, p));
+        let plants: Vec<Box<dyn Plant>> = vec![
+            Box::new(RigidRotor {
+                inertia: 0.0022,
+                disturbance: series(0.1, 0.2, 3.0),
+                initial_position: 0.0,
+                initial_velocity: 0.0,
+            }),
+            Box::new(FirstOrderRotor {
+                inertia: 0.1,
+                damping: 1.0,
+                input_gain: 1.0,
+                disturbance_gain: 1.0,
+                input_disturbance: series(2.0, 1.0, 0.3),
+                output_disturbance: series(0.5, 2.0, -1.0),
+                initial_position: 0.0,
+                initial_velocity: 0.0,
+            }),
+            Box::new(EccentricRig::table_i()),
+        ];
+        for p in &plants {
+            let mut x = vec![0.0; p.order()];
+            for (k, xi) in x.iter_mut().enumerate() {
+                *xi = 0.37 + 1.3 * k as f64;
+            }
+            for t in [0.0, 0.4, 17.0] {
+                let s = p.signals(t, &x);
+                let (pos, vel) = p.motion(t, &x);
+                assert_eq!(pos.to_bits(), s.position.to_bits());
+                assert_eq!(vel.to_bits(), s.velocity.to_bits());
+            }
+        }
+    }
 }

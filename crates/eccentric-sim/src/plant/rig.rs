@@ -205,6 +205,10 @@ impl Plant for EccentricRig {
         }
     }
 
+    fn motion(&self, _t: f64, x: &[f64]) -> (f64, f64) {
+        (x[state::X], x[state::V])
+    }
+
     fn nominal_inertia(&self) -> Option<f64> {
         Some(self.inertia())
     }

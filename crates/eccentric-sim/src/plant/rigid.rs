@@ -49,6 +49,10 @@ impl Plant for RigidRotor {
         }
     }
 
+    fn motion(&self, _t: f64, x: &[f64]) -> (f64, f64) {
+        (x[0], x[1])
+    }
+
     fn nominal_inertia(&self) -> Option<f64> {
         Some(self.inertia)
     }

@@ -74,25 +74,25 @@ enum Leg {
 /// The time the shaft will take to turn `angle` from `(t, x)` at its present speed `v` and
 /// acceleration `a` (the positive root of `½ a τ² + v τ = angle`; `v/|a|`, the time to
 /// stop, if it will stop first), at most `cap`. `a` is the derivative of the speed along
-/// `dx/dt`, by a forward difference.
+/// `dx/dt`, by a forward difference. Leaves `dx = f(t, x, u)` for the step that follows.
 #[allow(clippy::too_many_arguments)]
 fn step(
     plant: &dyn Plant,
     t: f64,
     x: &[f64],
+    v: f64,
     probe: &mut [f64],
     dx: &mut [f64],
     u: f64,
     angle: f64,
     cap: f64,
 ) -> f64 {
-    let v = plant.signals(t, x).velocity;
     plant.derivatives(t, x, u, dx);
     let delta = 1e-7 * cap;
     for ((p, xi), di) in probe.iter_mut().zip(x).zip(dx.iter()) {
         *p = xi + delta * di;
     }
-    let a = (plant.signals(t + delta, probe).velocity - v) / delta;
+    let a = (plant.motion(t + delta, probe).1 - v) / delta;
     let disc = v * v + 2.0 * a * angle;
     let tau = if disc >= 0.0 && v + disc.sqrt() > 0.0 {
         2.0 * angle / (v + disc.sqrt())
@@ -150,10 +150,15 @@ pub(super) fn run(
         dp @ Integrator::DormandPrince { .. } => (dp, 10),
     };
     let mut solver = Solver::new(integrator, n);
+    // Only RK4 is stateless between calls: Dormand–Prince carries its step size, so for
+    // it the located sample is integrated again from the step's start, as it always was.
+    let reuse_trial = matches!(solver, Solver::Rk4 { .. });
     let mut start = vec![0.0; n];
     let mut trial = vec![0.0; n];
+    let mut best_state = vec![0.0; n];
     let mut probe = vec![0.0; n];
     let mut dx = vec![0.0; n];
+    let mut row = vec![0.0; base.len() + telemetry_specs.len()];
     let limit = sim.divergence_threshold;
     let end = sim.duration;
     let theta0 = plant.signals(0.0, &x).position;
@@ -167,12 +172,9 @@ pub(super) fn run(
         let (sample, measured) = sample_at(t, &truth, &mut sensor, reference);
         let setpoint = sample.setpoint;
         let u = controller.update(&sample);
-        let mut row = base_row(kind, t, &truth, setpoint.velocity, u, &measured)
-            .as_slice()
-            .to_vec();
-        let tail_start = row.len();
-        row.resize(tail_start + telemetry_specs.len(), 0.0);
-        controller.telemetry(&mut row[tail_start..]);
+        let (head, tail) = row.split_at_mut(base.len());
+        head.copy_from_slice(base_row(kind, t, &truth, setpoint.velocity, u, &measured).as_slice());
+        controller.telemetry(tail);
         trace.push(&row);
         if let Some(d) = dense.as_deref_mut() {
             d.push(base_row(kind, t, &truth, setpoint.velocity, u, &measured).as_slice());
@@ -190,12 +192,23 @@ pub(super) fn run(
         let tol = 1e-12f64.max(8.0 * f64::EPSILON * target.abs());
         let t_sample = t;
         let mut f = |tt: f64, xx: &[f64], dx: &mut [f64]| plant.derivatives(tt, xx, u, dx);
+        // The speed at (t, x), carried from one step's end to the next step's start.
+        let mut v = truth.velocity;
         let leg = loop {
             if t >= end {
                 break Leg::End;
             }
-            let h = step(plant, t, &x, &mut probe, &mut dx, u, angle, sim.sample_time)
-                / f64::from(per_interval);
+            let h = step(
+                plant,
+                t,
+                &x,
+                v,
+                &mut probe,
+                &mut dx,
+                u,
+                angle,
+                sim.sample_time,
+            ) / f64::from(per_interval);
             // The floor keeps a shaft that coasts to a stop from taking ever shorter steps.
             let h = h.clamp(1e-4 * sim.sample_time, sim.sample_time);
             let last = t + h >= end;
@@ -203,7 +216,9 @@ pub(super) fn run(
             let h = t1 - t;
             start.copy_from_slice(&x);
             let t0 = t;
-            if let Err(e) = solver.advance(&mut f, t0, t1, &mut x) {
+            // `dx` is f(t0, start), from `step`: every integration from the step's start
+            // begins with it.
+            if let Err(e) = solver.advance_with_derivative(&mut f, t0, t1, &mut x, &dx) {
                 break Leg::Stopped(Stop {
                     t: t0,
                     reason: e.to_string(),
@@ -216,12 +231,12 @@ pub(super) fn run(
                     reason: format!("the plant state diverged (a state reached {bad:e})"),
                 });
             }
-            let s1 = plant.signals(t, &x);
-            if s1.position >= target {
+            let (position, velocity) = plant.motion(t, &x);
+            if position >= target {
                 // Locate the crossing in (t0, t1].
-                let theta_start = plant.signals(t0, &start).position;
+                let theta_start = plant.motion(t0, &start).0;
                 let (mut lo, mut hi) = (0.0, h);
-                let span = s1.position - theta_start;
+                let span = position - theta_start;
                 let mut s = if span > 0.0 {
                     (h * (target - theta_start) / span).clamp(0.0, h)
                 } else {
@@ -230,13 +245,18 @@ pub(super) fn run(
                 let mut best: Option<(f64, f64)> = None;
                 for _ in 0..80 {
                     trial.copy_from_slice(&start);
-                    if s > 0.0 && solver.advance(&mut f, t0, t0 + s, &mut trial).is_err() {
+                    if s > 0.0
+                        && solver
+                            .advance_with_derivative(&mut f, t0, t0 + s, &mut trial, &dx)
+                            .is_err()
+                    {
                         break;
                     }
-                    let sig = plant.signals(t0 + s, &trial);
-                    let miss = sig.position - target;
+                    let (theta, speed) = plant.motion(t0 + s, &trial);
+                    let miss = theta - target;
                     if best.is_none_or(|(_, m)| miss.abs() < m.abs()) {
                         best = Some((s, miss));
+                        best_state.copy_from_slice(&trial);
                     }
                     if miss.abs() <= tol {
                         break;
@@ -246,7 +266,7 @@ pub(super) fn run(
                     } else {
                         lo = s;
                     }
-                    let newton = s - miss / sig.velocity;
+                    let newton = s - miss / speed;
                     s = if newton.is_finite() && newton > lo && newton < hi {
                         newton
                     } else {
@@ -256,35 +276,49 @@ pub(super) fn run(
                         break;
                     }
                 }
-                let (s_best, _) = best.unwrap_or((h, 0.0));
-                x.copy_from_slice(&start);
-                if s_best > 0.0 {
-                    // Re-integrate to the best point found (deterministic, same as trial).
-                    let _ = solver.advance(&mut f, t0, t0 + s_best, &mut x);
+                match best {
+                    Some((s_best, _)) if reuse_trial => {
+                        // RK4 is deterministic and stateless: the best trial is the state
+                        // at t0 + s_best.
+                        x.copy_from_slice(&best_state);
+                        t = t0 + s_best;
+                    }
+                    _ => {
+                        let (s_best, _) = best.unwrap_or((h, 0.0));
+                        x.copy_from_slice(&start);
+                        if s_best > 0.0 {
+                            let _ = solver.advance_with_derivative(
+                                &mut f,
+                                t0,
+                                t0 + s_best,
+                                &mut x,
+                                &dx,
+                            );
+                        }
+                        t = t0 + s_best;
+                    }
                 }
-                t = t0 + s_best;
                 break Leg::Sample;
             }
-            if s1.velocity < 0.0 {
+            v = velocity;
+            if velocity < 0.0 {
                 break Leg::Stopped(Stop {
                     t,
                     reason: format!(
-                        "{REVERSED} at t = {t:.6} s (v = {:.3e} rad/s, θ = {:.6} rad, {:.4} rad after angle sample {k})",
-                        s1.velocity,
-                        s1.position,
-                        s1.position - (target - angle)
+                        "{REVERSED} at t = {t:.6} s (v = {velocity:.3e} rad/s, θ = {position:.6} rad, {:.4} rad after angle sample {k})",
+                        position - (target - angle)
                     ),
                 });
             }
             if let Some(d) = dense.as_deref_mut() {
+                let s1 = plant.signals(t, &x);
                 d.push(base_row(kind, t, &s1, reference.at(t).velocity, u, &measured).as_slice());
             }
             if t - t_sample >= stall_timeout {
                 break Leg::Stopped(Stop {
                     t,
                     reason: format!(
-                        "{STALLED}: no angle sample for {stall_timeout} s after sample {k} at t = {t_sample:.6} s (θ = {:.6} rad of the next {target:.6} rad, v = {:.3e} rad/s)",
-                        s1.position, s1.velocity
+                        "{STALLED}: no angle sample for {stall_timeout} s after sample {k} at t = {t_sample:.6} s (θ = {position:.6} rad of the next {target:.6} rad, v = {velocity:.3e} rad/s)",
                     ),
                 });
             }
