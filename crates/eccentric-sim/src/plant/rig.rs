@@ -187,9 +187,14 @@ impl Plant for EccentricRig {
 
     fn derivatives(&self, _t: f64, x: &[f64], u: f64, dx: &mut [f64]) {
         let (pos, v, eta) = (x[state::X], x[state::V], x[state::ETA]);
+        // `LuGre::force` evaluated with the bristle rate computed once (the Stribeck
+        // curve's exponential is most of the cost): the same numbers, bit for bit.
+        let rate = self.friction.eta_rate(eta, v);
+        let p = self.friction.params();
+        let force = p.sigma0 * eta + p.sigma1 * rate + p.sigma2 * v;
         dx[state::X] = v;
-        dx[state::V] = (u - self.friction_torque(pos, eta, v)) / self.inertia();
-        dx[state::ETA] = self.friction.eta_rate(eta, v);
+        dx[state::V] = (u - self.normal_force_ratio(pos) * force) / self.inertia();
+        dx[state::ETA] = rate;
     }
 
     fn signals(&self, _t: f64, x: &[f64]) -> PlantSignals {
@@ -265,6 +270,9 @@ mod tests {
             assert!((s.disturbance - expected_d).abs() < 1e-15);
             assert_eq!(dx[0], v);
             assert_eq!(dx[2], rig.friction.eta_rate(eta, v));
+            // Bit for bit the model's own torque.
+            let torque = rig.friction_torque(x, eta, v);
+            assert_eq!(dx[1].to_bits(), ((u - torque) / j).to_bits());
         }
     }
 
