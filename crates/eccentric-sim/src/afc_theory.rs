@@ -197,8 +197,8 @@ impl ContinuousAfc {
     /// The nominal parameters: `θ*` such that `wᵀθ* = −d` (the command that cancels the
     /// disturbance), for a single-harmonic fundamental `Λ cos(α + Φ)`.
     pub fn nominal_parameters(&self) -> Option<[f64; 2]> {
-        match self.series.harmonics.as_slice() {
-            [h] if h.order == 1 && self.series.frequency == 1.0 => {
+        match self.series.harmonics() {
+            [h] if h.order == 1 && self.series.frequency() == 1.0 => {
                 Some([-h.amplitude * h.phase.cos(), h.amplitude * h.phase.sin()])
             }
             _ => None,

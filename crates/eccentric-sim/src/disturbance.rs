@@ -26,29 +26,112 @@ pub struct Harmonic {
 }
 
 /// `d(x) = Σ Λ_k cos(n_k ω x + Φ_k)`.
+///
+/// ## Evaluation
+///
+/// A series of two or more terms whose orders are dense (the largest order at most
+/// four times the number of terms, as the harmonics of cogging and eccentricity are)
+/// is evaluated with one `sin_cos` per call: with `θ = ω x`,
+///
+/// ```text
+/// d(x) = Σ_k (a_k cos n_kθ − b_k sin n_kθ),   a_k = Λ_k cos Φ_k,  b_k = Λ_k sin Φ_k,
+/// cos (n+1)θ + i sin (n+1)θ = (cos nθ + i sin nθ)(cos θ + i sin θ)
+/// ```
+///
+/// the coefficients `a_k, b_k` computed once, at construction, and the multiples of `θ`
+/// by the angle-addition recurrence. Each step of the recurrence adds at most a few
+/// rounding errors, so the `n`-th multiple carries an error of order `n ε` besides the
+/// `n ε |θ|` that rounding `θ` itself causes (as rounding `n ω x` does in the direct
+/// sum): the two evaluations agree to `(4 + 2|θ|) n_max ε Σ|Λ_k|` (tested up to order 60
+/// and `|θ| = 10⁶`). A single term, or sparse orders, are summed directly,
+/// `Σ Λ_k cos(n_k ω x + Φ_k)`, one `cos` per term.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct HarmonicSeries {
-    /// Fundamental frequency `ω` (rad of disturbance phase per rad of argument).
-    pub frequency: f64,
-    /// The terms.
-    pub harmonics: Vec<Harmonic>,
+    frequency: f64,
+    harmonics: Vec<Harmonic>,
+    /// `(n_k, Λ_k cos Φ_k, Λ_k sin Φ_k)` by increasing order, when the recurrence is used.
+    quadrature: Vec<(u32, f64, f64)>,
 }
 
 impl HarmonicSeries {
-    /// A single cosine `Λ cos(ω x + Φ)`, the AEC paper's eq. (2).
-    pub fn single(amplitude: f64, frequency: f64, phase: f64) -> Self {
+    /// The series `Σ Λ_k cos(n_k ω x + Φ_k)` of these terms, `ω = frequency`.
+    pub fn new(frequency: f64, harmonics: Vec<Harmonic>) -> Self {
+        let max_order = harmonics.iter().map(|h| h.order).max().unwrap_or(0);
+        let dense = harmonics.len() >= 2 && max_order as usize <= 4 * harmonics.len();
+        let mut quadrature: Vec<(u32, f64, f64)> = if dense {
+            harmonics
+                .iter()
+                .map(|h| {
+                    let (sin, cos) = h.phase.sin_cos();
+                    (h.order, h.amplitude * cos, h.amplitude * sin)
+                })
+                .collect()
+        } else {
+            Vec::new()
+        };
+        quadrature.sort_by_key(|q| q.0);
         Self {
             frequency,
-            harmonics: vec![Harmonic {
+            harmonics,
+            quadrature,
+        }
+    }
+
+    /// A single cosine `Λ cos(ω x + Φ)`, the AEC paper's eq. (2).
+    pub fn single(amplitude: f64, frequency: f64, phase: f64) -> Self {
+        Self::new(
+            frequency,
+            vec![Harmonic {
                 order: 1,
                 amplitude,
                 phase,
             }],
-        }
+        )
+    }
+
+    /// The fundamental frequency `ω` (rad of disturbance phase per rad of argument).
+    pub fn frequency(&self) -> f64 {
+        self.frequency
+    }
+
+    /// The terms.
+    pub fn harmonics(&self) -> &[Harmonic] {
+        &self.harmonics
+    }
+
+    /// The same series with every amplitude multiplied by `factor`.
+    pub fn scaled(&self, factor: f64) -> Self {
+        let harmonics = self
+            .harmonics
+            .iter()
+            .map(|h| Harmonic {
+                amplitude: h.amplitude * factor,
+                ..*h
+            })
+            .collect();
+        Self::new(self.frequency, harmonics)
     }
 
     /// `d(x)`.
     pub fn value(&self, x: f64) -> f64 {
+        if self.quadrature.is_empty() {
+            return self.direct_value(x);
+        }
+        let (s1, c1) = (self.frequency * x).sin_cos();
+        let (mut order, mut c, mut s) = (1u32, c1, s1);
+        let mut sum = 0.0;
+        for &(n, a, b) in &self.quadrature {
+            while order < n {
+                (c, s) = (c * c1 - s * s1, s * c1 + c * s1);
+                order += 1;
+            }
+            sum += a * c - b * s;
+        }
+        sum
+    }
+
+    /// `d(x)` summed term by term, one `cos` each.
+    fn direct_value(&self, x: f64) -> f64 {
         self.harmonics
             .iter()
             .map(|h| h.amplitude * (f64::from(h.order) * self.frequency * x + h.phase).cos())
@@ -249,9 +332,9 @@ mod tests {
     use proptest::prelude::*;
 
     fn series() -> HarmonicSeries {
-        HarmonicSeries {
-            frequency: 0.7,
-            harmonics: vec![
+        HarmonicSeries::new(
+            0.7,
+            vec![
                 Harmonic {
                     order: 1,
                     amplitude: 2.0,
@@ -268,7 +351,7 @@ mod tests {
                     phase: 1.1,
                 },
             ],
-        }
+        )
     }
 
     #[test]
@@ -284,14 +367,7 @@ mod tests {
 
     #[test]
     fn a_sine_is_a_shifted_cosine() {
-        let s = HarmonicSeries {
-            frequency: 1.0,
-            harmonics: vec![Harmonic {
-                order: 1,
-                amplitude: 2.0,
-                phase: -core::f64::consts::FRAC_PI_2,
-            }],
-        };
+        let s = HarmonicSeries::single(2.0, 1.0, -core::f64::consts::FRAC_PI_2);
         for x in [0.0, 0.4, 2.0, -5.0] {
             assert!((s.value(x) - 2.0 * f64::sin(x)).abs() < 1e-14);
         }
@@ -362,6 +438,117 @@ mod tests {
         }
     }
 
+    /// A dense series of orders `1..=n` with amplitudes and phases from a fixed pattern.
+    fn dense(n: u32, frequency: f64) -> HarmonicSeries {
+        let harmonics = (1..=n)
+            .map(|k| Harmonic {
+                order: k,
+                amplitude: 1.0 / f64::from(k) + 0.1 * f64::from(k % 3),
+                phase: 0.7 * f64::from(k) - 2.0,
+            })
+            .collect();
+        HarmonicSeries::new(frequency, harmonics)
+    }
+
+    fn amplitude_sum(s: &HarmonicSeries) -> f64 {
+        s.harmonics().iter().map(|h| h.amplitude.abs()).sum()
+    }
+
+    /// The recurrence's own error, against a reference whose arguments are exact: with
+    /// `ω = 1` and `x` a dyadic number of few bits, `n x` is exact, and
+    /// `Λ (cos nx cos Φ − sin nx sin Φ)` is accurate to a few ulps of `Λ`.
+    #[test]
+    fn the_recurrence_is_accurate_to_a_few_ulps_per_order() {
+        let mut worst: f64 = 0.0;
+        for n in [2, 3, 5, 12, 30, 60] {
+            let s = dense(n, 1.0);
+            assert!(
+                !s.quadrature.is_empty(),
+                "order {n} must use the recurrence"
+            );
+            for j in 0..2000 {
+                // Up to 21 significant bits: n x exact for n ≤ 64.
+                let x = f64::from(j * 977 % 400_001) * 2f64.powi(-2) - 5.0e4;
+                let reference: f64 = s
+                    .harmonics()
+                    .iter()
+                    .map(|h| {
+                        let arg = f64::from(h.order) * x;
+                        let (sa, ca) = arg.sin_cos();
+                        let (sp, cp) = h.phase.sin_cos();
+                        h.amplitude * (ca * cp - sa * sp)
+                    })
+                    .sum();
+                let err = (s.value(x) - reference).abs()
+                    / (f64::from(n) * f64::EPSILON * amplitude_sum(&s));
+                worst = worst.max(err);
+            }
+        }
+        assert!(worst <= 4.0, "error {worst} n ε Σ|Λ|");
+    }
+
+    /// Against the direct sum, over many orders and angles up to 10⁶ rad (hours of
+    /// rotation): both round the angle, so they agree to `(4 + 2|θ|) n_max ε Σ|Λ|`.
+    #[test]
+    fn the_recurrence_agrees_with_the_direct_sum_at_large_angles() {
+        for n in [2, 3, 7, 20, 60] {
+            for frequency in [1.0, 0.2, 0.1935483870967742, 3.0] {
+                let s = dense(n, frequency);
+                for j in 0..400 {
+                    let x = (f64::from(j) - 200.0).powi(3) * 0.125 / frequency + 0.3;
+                    let theta = frequency * x;
+                    let bound =
+                        (4.0 + 2.0 * theta.abs()) * f64::from(n) * f64::EPSILON * amplitude_sum(&s);
+                    let diff = (s.value(x) - s.direct_value(x)).abs();
+                    assert!(
+                        diff <= bound,
+                        "n {n}, ω {frequency}, x {x}: {diff:e} > {bound:e}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn sparse_or_single_series_are_summed_directly() {
+        assert!(HarmonicSeries::single(0.1, 0.2, 3.0).quadrature.is_empty());
+        let sparse = HarmonicSeries::new(
+            1.0,
+            vec![
+                Harmonic {
+                    order: 1,
+                    amplitude: 1.0,
+                    phase: 0.0,
+                },
+                Harmonic {
+                    order: 40,
+                    amplitude: 0.1,
+                    phase: 0.5,
+                },
+            ],
+        );
+        assert!(sparse.quadrature.is_empty());
+        for x in [0.0, 1.3, -77.0, 1e5] {
+            assert_eq!(sparse.value(x), sparse.direct_value(x));
+        }
+        // Terms may come in any order; the recurrence visits them by order.
+        let mut shuffled = dense(5, 0.7).harmonics().to_vec();
+        shuffled.reverse();
+        let (a, b) = (HarmonicSeries::new(0.7, shuffled), dense(5, 0.7));
+        for x in [0.0, 1.3, -77.0] {
+            assert!((a.value(x) - b.value(x)).abs() < 1e-14);
+        }
+    }
+
+    #[test]
+    fn scaling_multiplies_every_amplitude() {
+        let s = series().scaled(0.25);
+        for x in [0.0, 1.3, -7.0] {
+            assert!((s.value(x) - 0.25 * series().value(x)).abs() < 1e-15);
+        }
+        assert_eq!(s.frequency(), series().frequency());
+    }
+
     proptest! {
         #[test]
         fn slope_and_integral_are_consistent_with_value(x in -50.0f64..50.0) {
@@ -377,7 +564,7 @@ mod tests {
         #[test]
         fn series_is_periodic(x in -50.0f64..50.0) {
             let s = series();
-            let period = 2.0 * core::f64::consts::PI / s.frequency;
+            let period = 2.0 * core::f64::consts::PI / s.frequency();
             prop_assert!((s.value(x) - s.value(x + period)).abs() < 1e-9);
         }
     }

@@ -7,7 +7,7 @@ use eccentric::repetitive::{
 };
 use eccentric_sim::controller::RepetitiveController;
 use eccentric_sim::design::k1::{ControlPenalty, design_k1};
-use eccentric_sim::disturbance::{Disturbance, HarmonicSeries};
+use eccentric_sim::disturbance::{Disturbance, Harmonic, HarmonicSeries};
 use eccentric_sim::ode::Integrator;
 use eccentric_sim::plant::FirstOrderRotor;
 use eccentric_sim::reference::Reference;
@@ -213,12 +213,21 @@ fn an_output_disturbance_is_rejected_too() {
     // v2(θ) = 0.5 sin θ + 0.2 cos 2θ on the speed (eq. (1)'s second line), from t = 1 s at
     // 10 rad/s: the sampled error falls to the rounding level in a few revolutions.
     let mut p = rotor(0.1, 1.0, 1.0, 10.0);
-    let mut series = HarmonicSeries::single(0.5, 1.0, -std::f64::consts::FRAC_PI_2);
-    series.harmonics.push(eccentric_sim::disturbance::Harmonic {
-        order: 2,
-        amplitude: 0.2,
-        phase: 0.0,
-    });
+    let series = HarmonicSeries::new(
+        1.0,
+        vec![
+            Harmonic {
+                order: 1,
+                amplitude: 0.5,
+                phase: -std::f64::consts::FRAC_PI_2,
+            },
+            Harmonic {
+                order: 2,
+                amplitude: 0.2,
+                phase: 0.0,
+            },
+        ],
+    );
     p.output_disturbance = Disturbance::SwitchedPosition { series, start: 1.0 };
     let k1_bar = design_k1(11, 1.0, ControlPenalty::StepIncrements)
         .unwrap()

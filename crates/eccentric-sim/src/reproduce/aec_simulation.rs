@@ -24,7 +24,7 @@ fn continuous_model(s: &Scenario) -> Measured<ContinuousAec> {
     let Disturbance::Position(series) = &p.disturbance else {
         return Err("the scenario has no position-dependent disturbance".into());
     };
-    let [h] = series.harmonics.as_slice() else {
+    let [h] = series.harmonics() else {
         return Err("the theory applies to a single harmonic".into());
     };
     let c = s
@@ -42,7 +42,7 @@ fn continuous_model(s: &Scenario) -> Measured<ContinuousAec> {
     Ok(ContinuousAec {
         inertia: p.inertia,
         amplitude: h.amplitude,
-        frequency: series.frequency * f64::from(h.order),
+        frequency: series.frequency() * f64::from(h.order),
         phase: h.phase,
         kv: k.kv,
         k0: k.k0,

@@ -133,10 +133,7 @@ fn series_of(d: &Disturbance) -> Option<&HarmonicSeries> {
 fn switched_at(d: &Disturbance, start: f64, scale: f64) -> Disturbance {
     match series_of(d) {
         Some(s) => {
-            let mut series = s.clone();
-            for h in &mut series.harmonics {
-                h.amplitude *= scale;
-            }
+            let series = s.scaled(scale);
             Disturbance::SwitchedPosition { series, start }
         }
         None => Disturbance::None,
@@ -146,14 +143,14 @@ fn switched_at(d: &Disturbance, start: f64, scale: f64) -> Disturbance {
 /// `max_θ |dv1/dθ|`, on a fine grid.
 fn max_slope(s: &HarmonicSeries) -> f64 {
     (0..20_000)
-        .map(|k| s.slope(TAU * k as f64 / 20_000.0 / s.frequency).abs())
+        .map(|k| s.slope(TAU * k as f64 / 20_000.0 / s.frequency()).abs())
         .fold(0.0, f64::max)
 }
 
 /// `min_θ v1(θ)`, on a fine grid.
 fn min_value(s: &HarmonicSeries) -> f64 {
     (0..20_000)
-        .map(|k| s.value(TAU * k as f64 / 20_000.0 / s.frequency))
+        .map(|k| s.value(TAU * k as f64 / 20_000.0 / s.frequency()))
         .fold(f64::INFINITY, f64::min)
 }
 

@@ -600,10 +600,10 @@ fn position_series(
     raw: &[HarmonicRaw],
     start: Option<f64>,
 ) -> Result<Disturbance, ScenarioError> {
-    let series = HarmonicSeries {
-        frequency: ck.positive(&p.key("frequency"), frequency)?,
-        harmonics: harmonics(doc, ck, p, raw)?,
-    };
+    let series = HarmonicSeries::new(
+        ck.positive(&p.key("frequency"), frequency)?,
+        harmonics(doc, ck, p, raw)?,
+    );
     Ok(match start {
         None => Disturbance::Position(series),
         Some(start) => Disturbance::SwitchedPosition {

@@ -139,7 +139,7 @@ fn defaults_are_the_documented_ones() {
         panic!()
     };
     assert!(matches!(profile, FrequencyProfile::Sinusoid { phase, .. } if *phase == 0.0));
-    assert_eq!(series.frequency, 1.0);
+    assert_eq!(series.frequency(), 1.0);
     let a = afc(&s, "ae");
     assert_eq!(a.algorithm, Algorithm::AugmentedError);
     assert_eq!(a.form, AfcForm::Adaptive);

@@ -250,10 +250,7 @@ pub(super) fn time_disturbance(
     };
     Ok(Some(Disturbance::Time {
         profile,
-        series: HarmonicSeries {
-            frequency: 1.0,
-            harmonics,
-        },
+        series: HarmonicSeries::new(1.0, harmonics),
     }))
 }
 
