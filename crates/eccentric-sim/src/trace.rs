@@ -84,20 +84,28 @@ impl TimeResponse {
     /// Writes the response as CSV: a header row, then one row per sample. Numbers are
     /// printed in the shortest form that reads back to the same `f64`, so the file is a
     /// bit-exact record of the run.
-    pub fn write_csv(&self, out: impl Write) -> std::io::Result<()> {
-        let mut w = csv::Writer::from_writer(out);
+    pub fn write_csv(&self, mut out: impl Write) -> std::io::Result<()> {
+        let mut w = csv::Writer::from_writer(&mut out);
         w.write_record(self.specs.iter().map(|s| s.name))
             .map_err(std::io::Error::other)?;
+        w.flush()?;
+        drop(w);
+        // The rows hold numbers only, which CSV never quotes: they are written as the
+        // `csv` writer would write them, a row at a time, without its per-field scan.
         let mut buf = ryu::Buffer::new();
+        let mut line = Vec::with_capacity(32 * self.data.len());
         for r in 0..self.len() {
-            for c in &self.data {
-                w.write_field(buf.format(c[r]))
-                    .map_err(std::io::Error::other)?;
+            line.clear();
+            for (k, c) in self.data.iter().enumerate() {
+                if k > 0 {
+                    line.push(b',');
+                }
+                line.extend_from_slice(buf.format(c[r]).as_bytes());
             }
-            w.write_record(std::iter::empty::<&[u8]>())
-                .map_err(std::io::Error::other)?;
+            line.push(b'\n');
+            out.write_all(&line)?;
         }
-        w.flush()
+        out.flush()
     }
 }
 
@@ -129,5 +137,39 @@ mod tests {
         }
         assert_eq!(r.column("y").unwrap().len(), 3);
         assert!(r.column("z").is_none());
+    }
+
+    /// The rows are what the `csv` crate writes for the same records, byte for byte,
+    /// special values included.
+    #[test]
+    fn csv_rows_are_those_of_the_csv_writer() {
+        let mut r = TimeResponse::new(
+            vec![
+                ColumnSpec::new("t", "s", "time"),
+                ColumnSpec::new("a,b", "-", "a name that needs quoting"),
+                ColumnSpec::new("y", "-", "output"),
+            ],
+            4,
+        );
+        let rows = [
+            [0.0, -0.0, 1e-300],
+            [f64::NAN, f64::INFINITY, f64::NEG_INFINITY],
+            [1.5e21, -7.25e-5, 123456.789],
+            [f64::MIN_POSITIVE, f64::MAX, 0.1 + 0.2],
+        ];
+        for row in &rows {
+            r.push(row);
+        }
+        let mut ours = Vec::new();
+        r.write_csv(&mut ours).unwrap();
+        let mut theirs = csv::Writer::from_writer(Vec::new());
+        theirs.write_record(["t", "a,b", "y"]).unwrap();
+        let mut buf = ryu::Buffer::new();
+        for row in &rows {
+            theirs
+                .write_record(row.iter().map(|v| buf.format(*v).to_owned()))
+                .unwrap();
+        }
+        assert_eq!(ours, theirs.into_inner().unwrap());
     }
 }
