@@ -15,15 +15,28 @@ fn paper_scenario(c: &mut Criterion) {
 }
 
 /// The rig's Fig. 5 scenario (30 s at 30 rad/s, LuGre friction, encoder): with its
-/// Dormand–Prince integrator, and with 40 RK4 substeps a sample for comparison.
+/// exponential integrator, and for comparison with Dormand–Prince (the scenarios'
+/// integrator before) and with 40 RK4 substeps a sample.
 fn rig_scenario(c: &mut Criterion) {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/aec-rig-fig5.toml");
     let text = std::fs::read_to_string(&path).unwrap();
+    let line = text
+        .lines()
+        .find(|l| l.starts_with("integrator"))
+        .unwrap()
+        .to_owned();
+    let tolerances = "rtol = 1e-12              # as every rig scenario: tight enough that the chaotic reversal runs reproduce\natol = 1e-14\n";
+    assert!(text.contains(tolerances));
     for (name, text) in [
-        ("aec_rig_fig5_30s_run_dopri5", text.clone()),
+        ("aec_rig_fig5_30s_run_etdrk4", text.clone()),
+        (
+            "aec_rig_fig5_30s_run_dopri5",
+            text.replace(&line, "integrator = \"dopri5\"")
+                .replace(tolerances, ""),
+        ),
         (
             "aec_rig_fig5_30s_run_rk4x40",
-            text.replace("integrator = \"dopri5\"", "substeps = 40"),
+            text.replace(&line, "substeps = 40").replace(tolerances, ""),
         ),
     ] {
         let s = Scenario::from_toml(&text, &path).unwrap();

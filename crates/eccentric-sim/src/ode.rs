@@ -1,6 +1,6 @@
 //! Ordinary differential equation solvers for the continuous-time plants.
 //!
-//! Two integrators, both written here because the crates that offer them either pull a
+//! Three integrators, written here because the crates that offer them either pull a
 //! second linear-algebra stack or allocate at every step:
 //!
 //! * [`Rk4`] — the classical fourth-order Runge–Kutta method with a fixed step: local
@@ -8,11 +8,16 @@
 //!   with a fixed number of substeps per sample, so that each sample lands exactly on
 //!   its time.
 //! * [`DormandPrince`] — the embedded 5(4) pair of Dormand & Prince (1980) with
-//!   first-same-as-last evaluation and the standard step-size controller, for stiff-ish
-//!   plants (LuGre friction) where a fixed step would have to be very small everywhere.
+//!   first-same-as-last evaluation and the standard step-size controller: the general
+//!   adaptive method, and the tight reference the others are checked against. On a
+//!   stiff plant it is held at its stability limit (`|λ| h ≲ 3.3`).
+//! * [`ExponentialRk4`] — the exponential RK4 of Cox & Matthews (2002) with an
+//!   embedded third-order estimate, for plants that declare a stiff linear rate per
+//!   state ([`Rhs::stiff_rates`]): the stiff part is integrated exactly, so the step
+//!   follows the slow dynamics (the rig's LuGre bristles, relaxing at 27 000 1/s).
 //!
-//! A system is a closure `f(t, x, dx)` writing `dx/dt` into `dx`. Scratch space is
-//! allocated once, when the solver is built.
+//! A system is a closure `f(t, x, dx)` writing `dx/dt` into `dx`, or any [`Rhs`].
+//! Scratch space is allocated once, when the solver is built.
 
 use thiserror::Error;
 
@@ -20,6 +25,14 @@ use thiserror::Error;
 pub trait Rhs {
     /// Writes `f(t, x)` into `dx`.
     fn eval(&mut self, t: f64, x: &[f64], dx: &mut [f64]);
+
+    /// The stiff linear rates `λ_i ≥ 0` at `(t, x)`: `dx_i/dt = −λ_i x_i + N_i(t, x)` with
+    /// `N_i` not stiff, for the exponential integrator ([`ExponentialRk4`]), which holds
+    /// them over a step. The default, all zero, says nothing is stiff.
+    fn stiff_rates(&mut self, t: f64, x: &[f64], rates: &mut [f64]) {
+        let _ = (t, x);
+        rates.fill(0.0);
+    }
 }
 
 impl<F: FnMut(f64, &[f64], &mut [f64])> Rhs for F {
@@ -327,6 +340,290 @@ impl DormandPrince {
     }
 }
 
+/// The exponential fourth-order Runge–Kutta method of Cox & Matthews (2002, "ETDRK4"),
+/// with the stiff linear part diagonal and held over each step, and an embedded
+/// third-order estimate for an adaptive step.
+///
+/// With `L = −diag(λ_i)` from [`Rhs::stiff_rates`] at the step's start and
+/// `N(t, x) = f(t, x) − L x`, one step of length `h` is, component by component
+/// (`z = L_ii h`, `φ1(z) = (e^z − 1)/z`, `φ2 = (e^z − 1 − z)/z²`,
+/// `φ3 = (e^z − 1 − z − z²/2)/z³`):
+///
+/// ```text
+/// a = e^{z/2} x + (h/2) φ1(z/2) N(t, x)
+/// b = e^{z/2} x + (h/2) φ1(z/2) N(t + h/2, a)
+/// c = e^{z/2} a + (h/2) φ1(z/2) (2 N(t + h/2, b) − N(t, x))
+/// x(t + h) ≈ e^z x + h [(φ1 − 3φ2 + 4φ3) N_x + 2 (φ2 − 2φ3)(N_a + N_b) + (4φ3 − φ2) N_c]
+/// ```
+///
+/// A component with `λ = 0` is advanced by the classical RK4 exactly (the weights tend
+/// to `h/6, h/3, h/3, h/6`), so for a right-hand side without stiff rates this is
+/// [`Rk4`] (to rounding). A stiff component is integrated exactly while `N` is constant
+/// — a bristle state at its steady deflection stays there — and stably however large
+/// `λ h`. (A stiff component *driven* away from its fixed point loses order in the
+/// stiff limit, as Cox–Matthews' method does: the method suits states that sit at a
+/// slowly moving equilibrium, as the rig's bristles do at speed.)
+///
+/// **Step control.** The error is estimated from one more evaluation, at the new state:
+/// `e_i = w_i (N_c − N(t + h, x(t + h)))_i` with `w_i` the last weight (`h/6` for a
+/// non-stiff component, where this is the embedded third-order formula
+/// `(k1 + 2k2 + 2k3 + k5)/6` of classical RK4 with `k5 = f(t + h, x(t + h))`); a step is
+/// accepted when `‖e_i / (atol + rtol max(|x_i|, |x_new,i|))‖_RMS ≤ 1`, and the next step
+/// is `h · clamp(0.9 err^(−1/4), 0.2, 5)`, at most `max_step`. The extra evaluation is
+/// the next step's first stage, so a step costs four evaluations once the step size
+/// has settled, five when it ends a call (the sampled loop's command changes there).
+/// The last accepted step carries over between calls.
+#[derive(Debug, Clone)]
+pub struct ExponentialRk4 {
+    rates: Vec<f64>,
+    /// Per component: `e^{z/2}`, `(h/2) φ1(z/2)`, `e^z` and the three final weights.
+    coef: Vec<[f64; 6]>,
+    /// `f(t, x)` at the step's start.
+    f0: Vec<f64>,
+    nx: Vec<f64>,
+    na: Vec<f64>,
+    nb: Vec<f64>,
+    nc: Vec<f64>,
+    a: Vec<f64>,
+    b: Vec<f64>,
+    c: Vec<f64>,
+    next: Vec<f64>,
+    fnext: Vec<f64>,
+    rtol: f64,
+    atol: f64,
+    max_step: f64,
+    min_step: f64,
+    h: f64,
+    steps: u64,
+    rejected: u64,
+    evaluations: u64,
+}
+
+/// `(φ1, φ2, φ3)(z)` for `z ≤ 0`: by their Taylor series near 0, where the closed forms
+/// cancel, and by the closed forms elsewhere.
+fn phi123(z: f64) -> (f64, f64, f64) {
+    if z == 0.0 {
+        (1.0, 0.5, 1.0 / 6.0)
+    } else if z.abs() < 0.5 {
+        // φ_k(z) = Σ_j z^j / (j + k)!; 14 terms reach ε at |z| = 0.5.
+        let (mut p1, mut p2, mut p3) = (0.0, 0.0, 0.0);
+        let mut term = 1.0; // z^j / j!
+        for j in 0..14 {
+            let jf = f64::from(j);
+            p1 += term / (jf + 1.0);
+            p2 += term / ((jf + 1.0) * (jf + 2.0));
+            p3 += term / ((jf + 1.0) * (jf + 2.0) * (jf + 3.0));
+            term *= z / (jf + 1.0);
+        }
+        (p1, p2, p3)
+    } else {
+        let em1 = z.exp_m1();
+        let p1 = em1 / z;
+        let p2 = (em1 - z) / (z * z);
+        let p3 = (em1 - z - 0.5 * z * z) / (z * z * z);
+        (p1, p2, p3)
+    }
+}
+
+impl ExponentialRk4 {
+    /// Scratch for `n` states with the given tolerances and largest step (s).
+    pub fn new(n: usize, rtol: f64, atol: f64, max_step: f64) -> Self {
+        let v = || vec![0.0; n];
+        Self {
+            rates: v(),
+            coef: vec![[0.0; 6]; n],
+            f0: v(),
+            nx: v(),
+            na: v(),
+            nb: v(),
+            nc: v(),
+            a: v(),
+            b: v(),
+            c: v(),
+            next: v(),
+            fnext: v(),
+            rtol,
+            atol,
+            max_step,
+            min_step: 1e-14,
+            // As Dormand–Prince: a first step short enough to see an initial layer.
+            h: max_step.min(1e-4),
+            steps: 0,
+            rejected: 0,
+            evaluations: 0,
+        }
+    }
+
+    /// The method with the fixed step `h` (no tolerance rejects a step), for a fixed
+    /// step's order and cost.
+    pub fn fixed_step(n: usize, h: f64) -> Self {
+        Self {
+            h,
+            ..Self::new(n, f64::INFINITY, f64::INFINITY, h)
+        }
+    }
+
+    /// Accepted steps, rejected steps and evaluations of `f` so far.
+    pub fn counts(&self) -> (u64, u64, u64) {
+        (self.steps, self.rejected, self.evaluations)
+    }
+
+    /// Integrates from `t0` to exactly `t1`, overwriting `x`.
+    pub fn advance(
+        &mut self,
+        f: &mut impl Rhs,
+        t0: f64,
+        t1: f64,
+        x: &mut [f64],
+    ) -> Result<(), OdeError> {
+        f.eval(t0, x, &mut self.f0);
+        self.evaluations += 1;
+        self.integrate(f, t0, t1, x)
+    }
+
+    /// [`ExponentialRk4::advance`] from a state whose derivative `dx0 = f(t0, x)` the
+    /// caller has already evaluated: the same result, bit for bit, with one evaluation
+    /// fewer.
+    pub fn advance_with_derivative(
+        &mut self,
+        f: &mut impl Rhs,
+        t0: f64,
+        t1: f64,
+        x: &mut [f64],
+        dx0: &[f64],
+    ) -> Result<(), OdeError> {
+        self.f0.copy_from_slice(dx0);
+        self.integrate(f, t0, t1, x)
+    }
+
+    /// The steps from `t0` to `t1`, `f0` holding `f(t0, x)`.
+    fn integrate(
+        &mut self,
+        f: &mut impl Rhs,
+        t0: f64,
+        t1: f64,
+        x: &mut [f64],
+    ) -> Result<(), OdeError> {
+        let mut t = t0;
+        while t < t1 {
+            let mut h = self.h.min(self.max_step);
+            let last = t + h >= t1 || (t1 - (t + h)) < 1e-12 * t1.abs().max(1.0);
+            if last {
+                h = t1 - t;
+            }
+            f.stiff_rates(t, x, &mut self.rates);
+            self.stages(f, t, x, h);
+            let err = self.error_norm(x);
+            if !err.is_finite() {
+                if h <= self.min_step {
+                    return Err(OdeError::NonFinite { t });
+                }
+                self.h = h * 0.1;
+                self.rejected += 1;
+                continue;
+            }
+            let factor = if err == 0.0 {
+                5.0
+            } else {
+                (0.9 * err.powf(-0.25)).clamp(0.2, 5.0)
+            };
+            if err <= 1.0 {
+                t = if last { t1 } else { t + h };
+                x.copy_from_slice(&self.next);
+                // The error estimate's evaluation is the next step's first stage.
+                self.f0.copy_from_slice(&self.fnext);
+                self.steps += 1;
+                if !last || factor < 1.0 {
+                    self.h = h * factor;
+                }
+            } else {
+                self.rejected += 1;
+                self.h = h * factor;
+                if self.h < self.min_step {
+                    return Err(OdeError::StepTooSmall {
+                        t,
+                        min_step: self.min_step,
+                    });
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// `N = f + λ x` at `(t, y)` into `out`.
+    fn nonlinear(f: &mut impl Rhs, rates: &[f64], t: f64, y: &[f64], out: &mut [f64]) {
+        f.eval(t, y, out);
+        for ((o, r), yi) in out.iter_mut().zip(rates).zip(y) {
+            *o += r * yi;
+        }
+    }
+
+    /// One step of length `h` from `(t, x)` with the rates in `rates`: the new state
+    /// into `next`, `f` there into `fnext`.
+    // Stage arithmetic across several arrays; indices read clearest.
+    #[allow(clippy::needless_range_loop)]
+    fn stages(&mut self, f: &mut impl Rhs, t: f64, x: &[f64], h: f64) {
+        let n = x.len();
+        for (c, &r) in self.coef.iter_mut().zip(&self.rates) {
+            *c = if r == 0.0 {
+                // The limit of the weights below: classical RK4.
+                [1.0, 0.5 * h, 1.0, h / 6.0, h / 3.0, h / 6.0]
+            } else {
+                let z = -r * h;
+                // φ1 by expm1 has no cancellation: only φ2, φ3 need the series.
+                let half = (0.5 * z).exp_m1();
+                let (p1, p2, p3) = phi123(z);
+                [
+                    half + 1.0,
+                    h * half / z,
+                    z.exp(),
+                    h * (p1 - 3.0 * p2 + 4.0 * p3),
+                    h * 2.0 * (p2 - 2.0 * p3),
+                    h * (4.0 * p3 - p2),
+                ]
+            };
+        }
+        let half = t + 0.5 * h;
+        for i in 0..n {
+            self.nx[i] = self.f0[i] + self.rates[i] * x[i];
+            self.a[i] = self.coef[i][0] * x[i] + self.coef[i][1] * self.nx[i];
+        }
+        Self::nonlinear(f, &self.rates, half, &self.a, &mut self.na);
+        for i in 0..n {
+            self.b[i] = self.coef[i][0] * x[i] + self.coef[i][1] * self.na[i];
+        }
+        Self::nonlinear(f, &self.rates, half, &self.b, &mut self.nb);
+        for i in 0..n {
+            let c = &self.coef[i];
+            self.c[i] = c[0] * self.a[i] + c[1] * (2.0 * self.nb[i] - self.nx[i]);
+        }
+        Self::nonlinear(f, &self.rates, t + h, &self.c, &mut self.nc);
+        for i in 0..n {
+            let c = &self.coef[i];
+            self.next[i] = c[2] * x[i]
+                + c[3] * self.nx[i]
+                + c[4] * (self.na[i] + self.nb[i])
+                + c[5] * self.nc[i];
+        }
+        f.eval(t + h, &self.next, &mut self.fnext);
+        self.evaluations += 4;
+    }
+
+    /// The weighted RMS of the error estimate `w (N_c − N(t + h, x_new))`.
+    // Five arrays element by element; indices read clearest.
+    #[allow(clippy::needless_range_loop)]
+    fn error_norm(&self, x: &[f64]) -> f64 {
+        let mut sum = 0.0;
+        for i in 0..x.len() {
+            let n_new = self.fnext[i] + self.rates[i] * self.next[i];
+            let e = self.coef[i][5] * (self.nc[i] - n_new);
+            let scale = self.atol + self.rtol * x[i].abs().max(self.next[i].abs());
+            sum += (e / scale).powi(2);
+        }
+        (sum / x.len().max(1) as f64).sqrt()
+    }
+}
+
 /// Which integrator advances the plant between samples.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Integrator {
@@ -337,6 +634,16 @@ pub enum Integrator {
     },
     /// Adaptive Dormand–Prince 5(4).
     DormandPrince {
+        /// Relative tolerance.
+        rtol: f64,
+        /// Absolute tolerance.
+        atol: f64,
+        /// Largest step (s).
+        max_step: f64,
+    },
+    /// Adaptive exponential RK4 ([`ExponentialRk4`]), for plants that declare their
+    /// stiff rates.
+    ExponentialRk4 {
         /// Relative tolerance.
         rtol: f64,
         /// Absolute tolerance.
@@ -364,6 +671,8 @@ pub enum Solver {
     },
     /// Adaptive Dormand–Prince.
     DormandPrince(DormandPrince),
+    /// Adaptive exponential RK4.
+    ExponentialRk4(ExponentialRk4),
 }
 
 impl Solver {
@@ -379,6 +688,11 @@ impl Solver {
                 atol,
                 max_step,
             } => Solver::DormandPrince(DormandPrince::new(n, rtol, atol, max_step)),
+            Integrator::ExponentialRk4 {
+                rtol,
+                atol,
+                max_step,
+            } => Solver::ExponentialRk4(ExponentialRk4::new(n, rtol, atol, max_step)),
         }
     }
 
@@ -400,6 +714,7 @@ impl Solver {
                 }
             }
             Solver::DormandPrince(dp) => dp.advance(f, t0, t1, x),
+            Solver::ExponentialRk4(e) => e.advance(f, t0, t1, x),
         }
     }
 
@@ -427,6 +742,7 @@ impl Solver {
                 }
             }
             Solver::DormandPrince(dp) => dp.advance_with_derivative(f, t0, t1, x, dx0),
+            Solver::ExponentialRk4(e) => e.advance_with_derivative(f, t0, t1, x, dx0),
         }
     }
 }
@@ -510,6 +826,11 @@ mod tests {
                 atol: 1e-12,
                 max_step: 0.01,
             },
+            Integrator::ExponentialRk4 {
+                rtol: 1e-9,
+                atol: 1e-12,
+                max_step: 0.01,
+            },
         ];
         for integrator in integrators {
             let calls = std::cell::Cell::new(0u32);
@@ -534,6 +855,157 @@ mod tests {
                 assert_eq!(a.map(f64::to_bits), b.map(f64::to_bits), "{integrator:?}");
             }
         }
+    }
+
+    /// A forced pendulum `θ'' = −sin θ + 0.3 cos 1.7t`: nonlinear and time-dependent.
+    fn pendulum(t: f64, x: &[f64], dx: &mut [f64]) {
+        dx[0] = x[1];
+        dx[1] = -x[0].sin() + 0.3 * (1.7 * t).cos();
+    }
+
+    fn pendulum_reference(t1: f64) -> [f64; 2] {
+        let mut x = [1.0, 0.0];
+        let mut dp = DormandPrince::new(2, 1e-13, 1e-15, 1e-2);
+        dp.advance(&mut pendulum, 0.0, t1, &mut x).unwrap();
+        x
+    }
+
+    #[test]
+    fn the_phi_functions_are_continuous_where_the_series_hands_over() {
+        for z in [-0.5f64, -0.4999999999] {
+            let (a, b, c) = phi123(z);
+            let em1 = z.exp_m1();
+            assert!((a - em1 / z).abs() < 1e-15);
+            assert!((b - (em1 - z) / (z * z)).abs() < 1e-14);
+            assert!((c - (em1 - z - 0.5 * z * z) / (z * z * z)).abs() < 1e-13);
+        }
+        assert_eq!(phi123(0.0), (1.0, 0.5, 1.0 / 6.0));
+    }
+
+    /// Without stiff rates the exponential method is classical RK4.
+    #[test]
+    fn exponential_rk4_without_stiff_rates_is_rk4() {
+        let (mut a, mut b) = ([1.0, 0.0], [1.0, 0.0]);
+        Rk4::new(2).advance(&mut pendulum, 0.0, 3.0, &mut a, 60);
+        let mut e = ExponentialRk4::fixed_step(2, 0.05);
+        e.advance(&mut pendulum, 0.0, 3.0, &mut b).unwrap();
+        assert_eq!(e.counts().0, 60);
+        assert!((a[0] - b[0]).abs() < 1e-14 && (a[1] - b[1]).abs() < 1e-14);
+    }
+
+    /// The rig's structure in two states: a stiff component relaxing, at a rate that
+    /// depends on the slow one, to a fixed point (`dx/dt = λ(y)(½ − x)`, λ = 10⁴ to
+    /// 2·10⁴, declared), and a slow, nonlinear, forced component that depends on it
+    /// (`dy/dt = −y + x² + sin 3t`), as the rig's bristles sit at their steady deflection
+    /// while the speed varies.
+    struct StiffPair;
+    impl Rhs for StiffPair {
+        fn eval(&mut self, t: f64, x: &[f64], dx: &mut [f64]) {
+            dx[0] = 1e4 * (1.0 + x[1] * x[1]) * (0.5 - x[0]);
+            dx[1] = -x[1] + x[0] * x[0] + (3.0 * t).sin();
+        }
+        fn stiff_rates(&mut self, _t: f64, x: &[f64], rates: &mut [f64]) {
+            rates[0] = 1e4 * (1.0 + x[1] * x[1]);
+            rates[1] = 0.0;
+        }
+    }
+
+    /// At `λ h` from 500 down to 30 the exponential method is stable and, against
+    /// Dormand–Prince at rtol 1e-13, fourth order; explicit RK4 would need `λ h < 2.8`.
+    /// (With a stiff component *driven* away from a fixed point, Cox–Matthews' method
+    /// loses order in the stiff limit, to about 1 in such a test: it suits states that
+    /// sit at a moving equilibrium only slowly, as the rig's bristles do at speed.)
+    #[test]
+    fn exponential_rk4_integrates_a_stiff_system_with_long_steps() {
+        let mut reference = [0.5, 1.0];
+        let mut dp = DormandPrince::new(2, 1e-13, 1e-15, 1e-3);
+        dp.advance(&mut StiffPair, 0.0, 2.0, &mut reference)
+            .unwrap();
+        let errors: Vec<f64> = [40u32, 80, 160, 320]
+            .iter()
+            .map(|&steps| {
+                let mut x = [0.5, 1.0];
+                let mut e = ExponentialRk4::fixed_step(2, 2.0 / f64::from(steps));
+                e.advance(&mut StiffPair, 0.0, 2.0, &mut x).unwrap();
+                assert_eq!(e.counts().0, u64::from(steps));
+                (x[0] - reference[0]).abs().max((x[1] - reference[1]).abs())
+            })
+            .collect();
+        for w in errors.windows(2) {
+            let order = (w[0] / w[1]).log2();
+            assert!((3.5..4.5).contains(&order), "order {order}: {errors:?}");
+        }
+        assert!(errors[3] < 1e-9, "{errors:?}");
+    }
+
+    /// A stiff component at the fixed point of its rate stays there exactly, whatever the
+    /// step: the property that keeps the rig's bristles at their steady deflection.
+    #[test]
+    fn exponential_rk4_keeps_a_stiff_steady_state() {
+        struct Relax;
+        impl Rhs for Relax {
+            fn eval(&mut self, _t: f64, x: &[f64], dx: &mut [f64]) {
+                dx[0] = -3e4 * (x[0] - 0.25);
+            }
+            fn stiff_rates(&mut self, _t: f64, _x: &[f64], rates: &mut [f64]) {
+                rates[0] = 3e4;
+            }
+        }
+        let mut x = [0.25];
+        let mut e = ExponentialRk4::new(1, 1e-10, 1e-12, 0.1);
+        e.advance(&mut Relax, 0.0, 1.0, &mut x).unwrap();
+        assert!((x[0] - 0.25).abs() <= 4.0 * f64::EPSILON * 0.25, "{}", x[0]);
+        // From a first step of 0.1 ms up to λh = 3000 (the largest allowed), none
+        // rejected: the error estimate is zero at the fixed point.
+        let (steps, rejected, _) = e.counts();
+        assert!(steps < 20 && rejected == 0, "{:?}", e.counts());
+        // And from elsewhere it relaxes to it at once.
+        let mut x = [1.0];
+        ExponentialRk4::fixed_step(1, 0.1)
+            .advance(&mut Relax, 0.0, 1.0, &mut x)
+            .unwrap();
+        assert!((x[0] - 0.25).abs() < 1e-15, "{}", x[0]);
+    }
+
+    #[test]
+    fn exponential_rk4_meets_its_tolerance() {
+        let reference = pendulum_reference(2.0);
+        for rtol in [1e-5, 1e-8, 1e-10] {
+            let mut x = [1.0, 0.0];
+            let mut e = ExponentialRk4::new(2, rtol, rtol * 1e-2, 1.0);
+            // Many short calls, as the sampled-data loop makes.
+            for k in 0..200 {
+                e.advance(
+                    &mut pendulum,
+                    k as f64 * 0.01,
+                    (k + 1) as f64 * 0.01,
+                    &mut x,
+                )
+                .unwrap();
+            }
+            let err = (x[0] - reference[0]).abs();
+            assert!(err < 20.0 * rtol, "rtol {rtol}: error {err}");
+        }
+    }
+
+    /// The stiff pair at a tolerance: the step grows far beyond the stability limit of
+    /// an explicit method (`λ h` reaches hundreds), and the result stays accurate.
+    #[test]
+    fn exponential_rk4_steps_are_not_limited_by_stiffness() {
+        let mut reference = [0.9, 1.0];
+        let mut dp = DormandPrince::new(2, 1e-12, 1e-14, 1.0);
+        dp.advance(&mut StiffPair, 0.0, 2.0, &mut reference)
+            .unwrap();
+        let mut x = [0.9, 1.0];
+        let mut e = ExponentialRk4::new(2, 1e-8, 1e-10, 1.0);
+        e.advance(&mut StiffPair, 0.0, 2.0, &mut x).unwrap();
+        assert!((x[1] - reference[1]).abs() < 1e-7, "{x:?} vs {reference:?}");
+        let (steps, _, _) = e.counts();
+        assert!(
+            steps * 50 < dp.step_counts().0,
+            "{steps} vs {:?}",
+            dp.step_counts()
+        );
     }
 
     #[test]

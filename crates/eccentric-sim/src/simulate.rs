@@ -226,7 +226,7 @@ pub fn simulate(
             break;
         }
         held = u;
-        let mut f = |tt: f64, xx: &[f64], dx: &mut [f64]| plant.derivatives(tt, xx, u, dx);
+        let mut f = crate::plant::Held { plant, u };
         if let Err(e) = solver.advance(&mut f, t, (k + 1) as f64 * h, &mut x) {
             stop = Some(Stop {
                 t,

@@ -119,22 +119,33 @@ fn aec_beats_pi_at_forty_rad_per_second() {
     );
 }
 
-/// Dormand–Prince (the rig scenarios' integrator) against 160 RK4 substeps a sample, in
-/// closed loop at 30–50 rad/s where the bristle state is stiffest.
+/// The rig scenarios' exponential integrator against Dormand–Prince at rtol 1e-13, in
+/// closed loop at 30–50 rad/s where the bristle state is stiffest, through the start
+/// and the speed's sweeps: the encoder counts the same, so the runs agree to the
+/// integration error.
 #[test]
 fn integrators_agree_in_closed_loop() {
     let edits = |integrator: &'static str| {
         [
             ("duration = 40.0", "duration = 2.0"),
             ("start = 15.834, end = 40.0", "start = 0.0, end = 2.0"),
-            ("integrator = \"dopri5\"", integrator),
+            (
+                "integrator = \"etdrk4\"\nrtol = 1e-12\natol = 1e-14",
+                integrator,
+            ),
         ]
     };
-    let dp = scenario("aec-rig-table2-vd4", &edits("integrator = \"dopri5\""));
-    let rk = scenario("aec-rig-table2-vd4", &edits("substeps = 160"));
+    let etd = scenario(
+        "aec-rig-table2-vd4",
+        &edits("integrator = \"etdrk4\"\nrtol = 1e-12\natol = 1e-14"),
+    );
+    let dp = scenario(
+        "aec-rig-table2-vd4",
+        &edits("integrator = \"dopri5\"\nrtol = 1e-13\natol = 1e-15"),
+    );
     for c in ["aec", "pi"] {
-        let a = run(&dp, c);
-        let b = run(&rk, c);
+        let a = run(&etd, c);
+        let b = run(&dp, c);
         let va = a.column("velocity").unwrap();
         let vb = b.column("velocity").unwrap();
         let worst = va
@@ -142,7 +153,7 @@ fn integrators_agree_in_closed_loop() {
             .zip(vb)
             .map(|(x, y)| (x - y).abs())
             .fold(0.0, f64::max);
-        assert!(worst < 1e-6, "{c}: velocities differ by {worst} rad/s");
+        assert!(worst < 1e-9, "{c}: velocities differ by {worst} rad/s");
     }
 }
 

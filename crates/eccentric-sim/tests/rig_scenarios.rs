@@ -377,3 +377,39 @@ fn the_section_iv_scenarios_are_valid() {
         assert!(s.windows.iter().any(|w| w.name == "table2"));
     }
 }
+
+/// The adaptive integrators and their options: the tolerances apply to both, the RK4
+/// substeps to neither, and the reverse.
+#[test]
+fn adaptive_integrators_and_their_options() {
+    use eccentric_sim::ode::Integrator;
+    let adaptive = |name: &str| {
+        variant(
+            "integrator = \"dopri5\"",
+            &format!("integrator = \"{name}\"\nrtol = 1e-9"),
+        )
+    };
+    let s = parse(&adaptive("etdrk4")).unwrap();
+    assert_eq!(
+        s.simulation.integrator,
+        Integrator::ExponentialRk4 {
+            rtol: 1e-9,
+            atol: 1e-10,
+            max_step: 0.001
+        }
+    );
+    let s = parse(&adaptive("dopri5")).unwrap();
+    assert!(matches!(
+        s.simulation.integrator,
+        Integrator::DormandPrince { rtol, .. } if rtol == 1e-9
+    ));
+    let t = variant(
+        "integrator = \"dopri5\"",
+        "integrator = \"etdrk4\"\nsubsteps = 4",
+    );
+    refused(&t, "simulation.substeps", line_of(&t, "substeps"), "rk4");
+    let t = variant("integrator = \"dopri5\"", "rtol = 1e-9");
+    refused(&t, "simulation.rtol", line_of(&t, "rtol"), "etdrk4");
+    let t = variant("integrator = \"dopri5\"", "integrator = \"radau\"");
+    assert!(parse(&t).is_err());
+}

@@ -7,11 +7,13 @@
 
 mod first_order;
 mod lti;
+mod rhs;
 pub mod rig;
 mod rigid;
 
 pub use first_order::FirstOrderRotor;
 pub use lti::{LtiPlant, Mass, TwoMassOutput, TwoMassSpringDamper};
+pub(crate) use rhs::Held;
 pub use rig::EccentricRig;
 pub use rigid::RigidRotor;
 
@@ -54,6 +56,13 @@ pub trait Plant: Send + Sync {
     fn derivatives(&self, t: f64, x: &[f64], u: f64, dx: &mut [f64]);
     /// The true signals at `(t, x)`.
     fn signals(&self, t: f64, x: &[f64]) -> PlantSignals;
+    /// The stiff linear rates of the state at `(t, x)` (1/s): `λ_i ≥ 0` such that
+    /// `dx_i/dt = −λ_i x_i + (terms that vary slowly)`, for the exponential integrator
+    /// ([`crate::ode::ExponentialRk4`]). The default, all zero, declares nothing stiff.
+    fn stiff_rates(&self, t: f64, x: &[f64], rates: &mut [f64]) {
+        let _ = (t, x);
+        rates.fill(0.0);
+    }
     /// The shaft angle and speed at `(t, x)`, `(position, velocity)` of
     /// [`Plant::signals`]: all the angle-triggered loop needs at every integration step,
     /// so a plant whose other signals cost more (a disturbance to evaluate) can give

@@ -52,12 +52,29 @@
 //!
 //! ## Integration
 //!
-//! State `[x, v, η]`. The bristle state is stiff: it relaxes at `σ0|v|/g(v)`, 27 000 1/s
-//! at 40 rad/s and 34 000 1/s at 50 rad/s, so RK4 needs steps below `2.78 g/(σ0|v|)`
-//! (82 µs at 50 rad/s) to be stable, and a few times smaller to be accurate: 40 RK4
-//! substeps per 1 ms sample (25 µs, `a·h ≤ 0.86`) at least. The rig's scenarios use
-//! Dormand–Prince (`integrator = "dopri5"`), which is error-controlled and faster here;
-//! the tests check RK4 and Dormand–Prince against each other, free and in closed loop.
+//! The bristle state is stiff: it relaxes at `a(v) = σ0|v|/g(v)`, 27 000 1/s at 40 rad/s
+//! and 34 000 1/s at 50 rad/s, so RK4 needs steps below `2.78/a` (82 µs at 50 rad/s) to
+//! be stable, and a few times smaller to be accurate: 40 RK4 substeps per 1 ms sample
+//! (25 µs, `a·h ≤ 0.86`) at least; Dormand–Prince, error-controlled, still takes about
+//! ten steps a millisecond there, held at its own stability limit.
+//!
+//! Two things make the stiffness harmless. The state is `[x, p, η]` with the momentum
+//! `p = J v + ρ(x) σ1 η` in place of `v`: since `F = σ0 η + σ1 dη/dt + σ2 v`,
+//!
+//! ```text
+//! dp/dt = u − ρ(x) (σ0 η + σ2 v) + σ1 ρ'(x) v η,     v = (p − ρ(x) σ1 η) / J
+//! ```
+//!
+//! has no `dη/dt` in it: the fast bristle mode, which in `[x, v, η]` drives `dv/dt`
+//! through `σ1 a η / J` (8·10⁶ 1/s² at 40 rad/s), stays in `η` alone. And at speed the
+//! bristles sit at their steady deflection `η_ss = sign(v) g(v)/σ0`, where
+//! `dη/dt = v − a(v) η` vanishes for every `v` of that sign (`g` is constant once
+//! `|v| ≫ v0 = 0.01 rad/s`). The plant declares `a(v)` as the stiff rate of `η`
+//! ([`Plant::stiff_rates`]); the exponential integrator (`integrator = "etdrk4"`,
+//! [`crate::ode::ExponentialRk4`]) then integrates `η` exactly at its fixed point and the
+//! rest, smooth, with steps up to the 1 ms sample, and refines its step where the speed
+//! crosses zero. The tests check it, and RK4, against Dormand–Prince at a tight
+//! tolerance, free and in closed loop.
 
 use super::{Plant, PlantKind, PlantSignals};
 use eccentric::friction::{LuGre, LuGreParams};
@@ -66,8 +83,9 @@ use eccentric::friction::{LuGre, LuGreParams};
 pub mod state {
     /// Motor angle `x` (rad).
     pub const X: usize = 0;
-    /// Motor velocity `v` (rad/s).
-    pub const V: usize = 1;
+    /// Momentum `p = J v + ρ(x) σ1 η` (N m s): the velocity with the bristles' damping
+    /// force folded in (see the module's *Integration*).
+    pub const P: usize = 1;
     /// Bristle deflection `η` (rad).
     pub const ETA: usize = 2;
 }
@@ -170,6 +188,32 @@ impl EccentricRig {
     }
 }
 
+impl EccentricRig {
+    /// `(ρ(x), dρ/dx)`.
+    fn ratio_and_slope(&self, x: f64) -> (f64, f64) {
+        let w = self.frequency();
+        let eps = self.modulation();
+        let (s, c) = (w * x + self.phase).sin_cos();
+        (1.0 + eps * c, -eps * w * s)
+    }
+
+    /// The velocity `v = (p − ρ(x) σ1 η) / J` of the state `[x, p, η]`.
+    pub fn velocity(&self, q: &[f64]) -> f64 {
+        let rho = self.normal_force_ratio(q[state::X]);
+        (q[state::P] - rho * self.friction.params().sigma1 * q[state::ETA]) / self.inertia()
+    }
+
+    /// The state `[x, p, η]` at angle `x`, velocity `v` and bristle deflection `η`.
+    pub fn state_of(&self, x: f64, v: f64, eta: f64) -> [f64; 3] {
+        let rho = self.normal_force_ratio(x);
+        [
+            x,
+            self.inertia() * v + rho * self.friction.params().sigma1 * eta,
+            eta,
+        ]
+    }
+}
+
 impl Plant for EccentricRig {
     fn order(&self) -> usize {
         3
@@ -180,25 +224,27 @@ impl Plant for EccentricRig {
     }
 
     fn initial_state(&self, x: &mut [f64]) {
-        x[state::X] = self.initial_position;
-        x[state::V] = self.initial_velocity;
-        x[state::ETA] = self.friction.steady_state_eta(self.initial_velocity);
+        let eta = self.friction.steady_state_eta(self.initial_velocity);
+        x.copy_from_slice(&self.state_of(self.initial_position, self.initial_velocity, eta));
     }
 
     fn derivatives(&self, _t: f64, x: &[f64], u: f64, dx: &mut [f64]) {
-        let (pos, v, eta) = (x[state::X], x[state::V], x[state::ETA]);
-        // `LuGre::force` evaluated with the bristle rate computed once (the Stribeck
-        // curve's exponential is most of the cost): the same numbers, bit for bit.
-        let rate = self.friction.eta_rate(eta, v);
+        let (pos, momentum, eta) = (x[state::X], x[state::P], x[state::ETA]);
+        let (rho, slope) = self.ratio_and_slope(pos);
         let p = self.friction.params();
-        let force = p.sigma0 * eta + p.sigma1 * rate + p.sigma2 * v;
+        let v = (momentum - rho * p.sigma1 * eta) / self.inertia();
         dx[state::X] = v;
-        dx[state::V] = (u - self.normal_force_ratio(pos) * force) / self.inertia();
-        dx[state::ETA] = rate;
+        dx[state::P] = u - rho * (p.sigma0 * eta + p.sigma2 * v) + p.sigma1 * slope * v * eta;
+        dx[state::ETA] = self.friction.eta_rate(eta, v);
+    }
+
+    fn stiff_rates(&self, _t: f64, x: &[f64], rates: &mut [f64]) {
+        rates.fill(0.0);
+        rates[state::ETA] = self.friction.relaxation_rate(self.velocity(x));
     }
 
     fn signals(&self, _t: f64, x: &[f64]) -> PlantSignals {
-        let (pos, v, eta) = (x[state::X], x[state::V], x[state::ETA]);
+        let (pos, v, eta) = (x[state::X], self.velocity(x), x[state::ETA]);
         let w = self.frequency();
         PlantSignals {
             position: pos,
@@ -211,7 +257,7 @@ impl Plant for EccentricRig {
     }
 
     fn motion(&self, _t: f64, x: &[f64]) -> (f64, f64) {
-        (x[state::X], x[state::V])
+        (x[state::X], self.velocity(x))
     }
 
     fn nominal_inertia(&self) -> Option<f64> {
@@ -222,7 +268,7 @@ impl Plant for EccentricRig {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::ode::{DormandPrince, Rk4};
+    use crate::ode::DormandPrince;
 
     /// The figures the paper states for its rig.
     #[test]
@@ -247,6 +293,8 @@ mod tests {
 
     /// The plant is (35): J dv/dt = u − F − Λ cos(ωx + Φ) with Λ = ε F, and the
     /// `disturbance` signal is the position-dependent part, so that u + d − F is J dv/dt.
+    /// In the momentum coordinates: `dp/dt = J dv/dt + d(ρσ1η)/dt`, checked against a
+    /// central difference of `v` along the flow.
     #[test]
     fn the_model_is_friction_plus_the_position_dependent_part() {
         let rig = EccentricRig {
@@ -260,62 +308,140 @@ mod tests {
             (17.0, 0.003, 0.2, 0.41),
         ] {
             let eta = eta_frac * rig.friction.eta_bound();
-            let mut dx = [0.0; 3];
-            rig.derivatives(0.0, &[x, v, eta], u, &mut dx);
+            let q = rig.state_of(x, v, eta);
+            assert!((rig.velocity(&q) - v).abs() < 1e-14 * v.abs().max(1.0));
+            let mut dq = [0.0; 3];
+            rig.derivatives(0.0, &q, u, &mut dq);
             let f = rig.friction.force(eta, v);
-            let s = rig.signals(0.0, &[x, v, eta]);
-            assert!((j * dx[1] - (u - f + s.disturbance)).abs() < 1e-12);
+            let s = rig.signals(0.0, &q);
+            assert!((s.velocity - v).abs() < 1e-14 * v.abs().max(1.0));
             let lambda = 0.1 * f;
             let expected_d = -lambda * (rig.frequency() * x + 0.7).cos();
             assert!((s.disturbance - expected_d).abs() < 1e-15);
-            assert_eq!(dx[0], v);
-            assert_eq!(dx[2], rig.friction.eta_rate(eta, v));
-            // Bit for bit the model's own torque.
-            let torque = rig.friction_torque(x, eta, v);
-            assert_eq!(dx[1].to_bits(), ((u - torque) / j).to_bits());
+            assert!((dq[0] - v).abs() < 1e-14 * v.abs().max(1.0));
+            assert_eq!(dq[2], rig.friction.eta_rate(eta, s.velocity));
+            // dv/dt along the flow, by a central difference of v(q).
+            let h = 1e-7;
+            let step = |sign: f64| -> f64 {
+                let moved: Vec<f64> = q.iter().zip(&dq).map(|(a, b)| a + sign * h * b).collect();
+                rig.velocity(&moved)
+            };
+            let accel = (step(1.0) - step(-1.0)) / (2.0 * h);
+            let expected = (u - f + s.disturbance) / j;
+            assert!(
+                (accel - expected).abs() <= 1e-6 * expected.abs().max(1.0),
+                "dv/dt {accel} vs {expected}"
+            );
         }
     }
 
-    /// Free run-down from 40 rad/s: the friction decelerates the rig, with the normal
-    /// force's modulation in the deceleration. RK4 with 25 µs steps against
-    /// Dormand–Prince at rtol 1e-10.
-    #[test]
-    fn rk4_at_forty_substeps_matches_dormand_prince() {
+    /// Free run-down from 40 rad/s into sticking, for an integrator: the largest velocity
+    /// difference against Dormand–Prince at rtol 1e-13, sampled every 1 ms, while the
+    /// rig slides (above 1 rad/s) and over the whole run.
+    fn run_down_against_dormand_prince(mut solver: crate::ode::Solver) -> (f64, f64) {
         let rig = EccentricRig {
             initial_velocity: 40.0,
             ..EccentricRig::table_i()
         };
         let u = 0.3; // less than the friction: the rig slows down and sticks
-        let mut f = |t: f64, x: &[f64], dx: &mut [f64]| rig.derivatives(t, x, u, dx);
+        let mut f = crate::plant::Held { plant: &rig, u };
         let mut a = [0.0; 3];
         rig.initial_state(&mut a);
         let mut b = a;
-        let mut rk4 = Rk4::new(3);
-        let mut dp = DormandPrince::new(3, 1e-10, 1e-13, 1e-3);
+        let mut dp = DormandPrince::new(3, 1e-13, 1e-16, 1e-3);
         let h = 1e-3;
-        let mut worst_v: f64 = 0.0;
+        let (mut sliding, mut worst): (f64, f64) = (0.0, 0.0);
         let mut crossed_low = false;
         for k in 0..400 {
             let (t0, t1) = (k as f64 * h, (k + 1) as f64 * h);
-            rk4.advance(&mut f, t0, t1, &mut a, 40);
+            solver.advance(&mut f, t0, t1, &mut a).unwrap();
             dp.advance(&mut f, t0, t1, &mut b).unwrap();
-            worst_v = worst_v.max((a[1] - b[1]).abs());
-            crossed_low |= b[1] < 1.0;
+            let (va, vb) = (rig.velocity(&a), rig.velocity(&b));
+            worst = worst.max((va - vb).abs());
+            if vb > 1.0 {
+                sliding = worst;
+            }
+            crossed_low |= vb < 1.0;
         }
+        assert!(crossed_low, "the run-down should reach low speed");
+        (sliding, worst)
+    }
+
+    /// RK4 with 25 µs steps, the fewest it is accurate with.
+    #[test]
+    fn rk4_at_forty_substeps_matches_dormand_prince() {
+        let rk4 = crate::ode::Solver::new(crate::ode::Integrator::Rk4 { substeps: 40 }, 3);
+        let (_, worst) = run_down_against_dormand_prince(rk4);
         assert!(
-            crossed_low,
-            "the run-down should reach low speed, v = {}",
-            b[1]
-        );
-        assert!(
-            worst_v < 1e-6,
-            "RK4 and Dormand–Prince differ by {worst_v} rad/s"
+            worst < 1e-6,
+            "RK4 and Dormand–Prince differ by {worst} rad/s"
         );
         // Steady sliding: the deceleration is the friction, F_C + σ2 v, times ρ(x).
-        let mut dx = [0.0; 3];
-        let x0 = [2.0, 30.0, rig.friction.steady_state_eta(30.0)];
-        rig.derivatives(0.0, &x0, 0.0, &mut dx);
-        let expected = -rig.normal_force_ratio(2.0) * 0.71 / rig.inertia();
-        assert!((dx[1] - expected).abs() < 1e-9 * expected.abs());
+        let rig = EccentricRig::table_i();
+        let mut dq = [0.0; 3];
+        let q = rig.state_of(2.0, 30.0, rig.friction.steady_state_eta(30.0));
+        rig.derivatives(0.0, &q, 0.0, &mut dq);
+        let r = rig.normal_force_ratio(2.0);
+        // dp/dt = −ρ (σ0 η_ss + σ2 v) + σ1 ρ' v η_ss, and at steady state that is J dv/dt
+        // + σ1 ρ' v η_ss (η does not move).
+        let expected = -r * 0.71
+            + 0.6
+                * (-0.1 * rig.frequency() * (rig.frequency() * 2.0).sin())
+                * 30.0
+                * rig.friction.steady_state_eta(30.0);
+        assert!((dq[1] - expected).abs() < 1e-9 * expected.abs());
+    }
+
+    /// The scenarios' exponential integrator, at their tolerance, with steps up to the
+    /// 1 ms sample: as accurate as Dormand–Prince at rtol 1e-13 while the rig slides,
+    /// and to a few nanoradians per second through the sticking, where the speed crosses
+    /// the Stribeck curve's 0.01 rad/s scale within microseconds.
+    #[test]
+    fn the_exponential_integrator_matches_dormand_prince() {
+        let etd = crate::ode::Solver::new(
+            crate::ode::Integrator::ExponentialRk4 {
+                rtol: 1e-12,
+                atol: 1e-14,
+                max_step: 1e-3,
+            },
+            3,
+        );
+        let (sliding, worst) = run_down_against_dormand_prince(etd);
+        assert!(sliding < 1e-11, "sliding: {sliding:e} rad/s");
+        assert!(
+            worst < 1e-8,
+            "ETDRK4 and Dormand–Prince differ by {worst:e} rad/s"
+        );
+    }
+
+    /// At speed the bristles sit at their steady deflection, which the exponential
+    /// integrator keeps exactly, and its step is not held at a stability limit.
+    #[test]
+    fn at_speed_the_exponential_integrator_takes_the_sample_as_one_step() {
+        let rig = EccentricRig {
+            initial_velocity: 40.0,
+            ..EccentricRig::table_i()
+        };
+        let mut f = crate::plant::Held {
+            plant: &rig,
+            u: rig.friction.steady_state_force(40.0),
+        };
+        let mut q = [0.0; 3];
+        rig.initial_state(&mut q);
+        let mut e = crate::ode::ExponentialRk4::new(3, 1e-12, 1e-14, 1e-3);
+        for k in 0..1000 {
+            e.advance(&mut f, k as f64 * 1e-3, (k + 1) as f64 * 1e-3, &mut q)
+                .unwrap();
+        }
+        // About two steps a millisecond at this tolerance (one at rtol 1e-8), against
+        // Dormand–Prince's ten at its stability limit.
+        let (steps, _, evaluations) = e.counts();
+        assert!(steps < 2500 && evaluations < 10_000, "{:?}", e.counts());
+        let eta_ss = rig.friction.steady_state_eta(40.0);
+        assert!(
+            (q[state::ETA] - eta_ss).abs() <= 1e-15,
+            "{}",
+            q[state::ETA] - eta_ss
+        );
     }
 }

@@ -196,10 +196,11 @@ fn general_notes() -> Vec<String> {
          compensators use Table I's J = 0.0022, the plant J_m + J_l/n² = 0.002012."
             .into(),
         "Integration: the bristle state is stiff (σ0|v|/F_C = 27 000 1/s at 40 rad/s); the rig \
-         scenarios integrate the plant with Dormand–Prince 5(4) (rtol 1e-8, atol 1e-10, steps \
-         ≤ 1 ms), checked against 160 RK4 substeps a sample below, and faster than 40 RK4 \
-         substeps (docs/performance.md). The feedforward integrates (44) exactly for the \
-         velocity held over each sample."
+         scenarios integrate the plant in momentum coordinates with the exponential RK4 of \
+         Cox & Matthews (`etdrk4`, rtol 1e-12, atol 1e-14, steps ≤ 1 ms), which holds the \
+         bristles exactly at their steady deflection at speed, checked against \
+         Dormand–Prince at rtol 1e-12 below (docs/performance.md). The feedforward \
+         integrates (44) exactly for the velocity held over each sample."
             .into(),
         "Errors: `error` is v_d − v with the true velocity; the paper could only compute v_d minus \
          the *measured* (differentiated) velocity, which carries the encoder's quantisation noise \
@@ -1010,38 +1011,45 @@ fn fig8(
     Ok(())
 }
 
-/// The Table II v_d4 runs (30–50 rad/s, the stiffest) again with 160 RK4 substeps a
-/// sample instead of Dormand–Prince: the largest velocity difference.
+/// The Table II v_d4 runs (30–50 rad/s, the stiffest) again with Dormand–Prince at a
+/// tight tolerance, an independent method: the largest velocity difference.
 fn integration_check(results: &Results, out: &mut Out) -> Measured<()> {
     use crate::ode::Integrator;
+    use rayon::prelude::*;
     let res = scenario(results, TABLE2[3])?;
     let mut s = res.scenario.clone();
     let was = s.simulation.integrator;
-    s.simulation.integrator = Integrator::Rk4 { substeps: 160 };
-    let mut worst: f64 = 0.0;
-    for name in ["aec", "pi"] {
-        let spec = s
-            .controller(name)
-            .ok_or_else(|| format!("no controller `{name}`"))?;
-        let rk = s.run_one(spec);
-        let dp = completed(res, name)?;
-        if rk.stop.is_some() {
-            return Err(format!("the RK4 rerun of `{name}` stopped"));
-        }
-        let a = column(&rk.trace, "velocity")?;
-        let b = column(dp, "velocity")?;
-        worst = a
-            .iter()
-            .zip(b)
-            .map(|(x, y)| (x - y).abs())
-            .fold(worst, f64::max);
-    }
+    s.simulation.integrator = Integrator::DormandPrince {
+        rtol: 1e-12,
+        atol: 1e-14,
+        max_step: s.simulation.sample_time,
+    };
+    let differences = ["aec", "pi"]
+        .par_iter()
+        .map(|name| {
+            let spec = s
+                .controller(name)
+                .ok_or_else(|| format!("no controller `{name}`"))?;
+            let reference = s.run_one(spec);
+            let run = completed(res, name)?;
+            if reference.stop.is_some() {
+                return Err(format!("the reference rerun of `{name}` stopped"));
+            }
+            let a = column(&reference.trace, "velocity")?;
+            let b = column(run, "velocity")?;
+            Ok(a.iter()
+                .zip(b)
+                .map(|(x, y)| (x - y).abs())
+                .fold(0.0, f64::max))
+        })
+        .collect::<Measured<Vec<f64>>>()?;
+    let worst = differences.into_iter().fold(0.0, f64::max);
     out.claims.push(Claim {
         source: "implementation check".into(),
         statement: "the stiff rig (LuGre bristles relaxing at up to 34 000 1/s) is integrated accurately".into(),
         paper: "—".into(),
         ours: format!(
-            "`{}` (AEC and PI, 40 s at 30–50 rad/s): {was:?} against RK4 with 160 substeps a sample, largest velocity difference {worst:.1e} rad/s (the encoder's resolution per sample is 0.052 rad/s)",
+            "`{}` (AEC and PI, 40 s at 30–50 rad/s): {was:?} against Dormand–Prince at rtol 1e-12, largest velocity difference {worst:.1e} rad/s (the encoder's resolution per sample is 0.052 rad/s)",
             TABLE2[3]
         ),
         criterion: "below 1e-6 rad/s".into(),

@@ -170,6 +170,7 @@ enum IntegratorName {
     #[default]
     Rk4,
     Dopri5,
+    Etdrk4,
 }
 
 fn simulation(doc: &Document<'_>, ck: &Check<'_, '_>) -> Result<Simulation, ScenarioError> {
@@ -203,7 +204,10 @@ fn simulation(doc: &Document<'_>, ck: &Check<'_, '_>) -> Result<Simulation, Scen
                 ("max_step", raw.max_step),
             ] {
                 if v.is_some() {
-                    return Err(doc.error(&p.key(k), "only applies to `integrator = \"dopri5\"`"));
+                    return Err(doc.error(
+                        &p.key(k),
+                        "only applies to `integrator = \"dopri5\"` or `\"etdrk4\"`",
+                    ));
                 }
             }
             let substeps = raw.substeps.unwrap_or(10);
@@ -212,17 +216,25 @@ fn simulation(doc: &Document<'_>, ck: &Check<'_, '_>) -> Result<Simulation, Scen
             }
             Integrator::Rk4 { substeps }
         }
-        IntegratorName::Dopri5 => {
+        name @ (IntegratorName::Dopri5 | IntegratorName::Etdrk4) => {
             if raw.substeps.is_some() {
                 return Err(doc.error(&p.key("substeps"), "only applies to `integrator = \"rk4\"`"));
             }
             let rtol = ck.positive(&p.key("rtol"), raw.rtol.unwrap_or(1e-8))?;
             let atol = ck.positive(&p.key("atol"), raw.atol.unwrap_or(1e-10))?;
             let max_step = ck.positive(&p.key("max_step"), raw.max_step.unwrap_or(h))?;
-            Integrator::DormandPrince {
-                rtol,
-                atol,
-                max_step,
+            if name == IntegratorName::Dopri5 {
+                Integrator::DormandPrince {
+                    rtol,
+                    atol,
+                    max_step,
+                }
+            } else {
+                Integrator::ExponentialRk4 {
+                    rtol,
+                    atol,
+                    max_step,
+                }
             }
         }
     };

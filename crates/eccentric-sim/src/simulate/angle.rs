@@ -147,7 +147,9 @@ pub(super) fn run(
     let mut sensor = Sensor::new(sensor);
     let (integrator, per_interval) = match sim.integrator {
         Integrator::Rk4 { substeps } => (Integrator::Rk4 { substeps: 1 }, substeps.max(1)),
-        dp @ Integrator::DormandPrince { .. } => (dp, 10),
+        adaptive @ (Integrator::DormandPrince { .. } | Integrator::ExponentialRk4 { .. }) => {
+            (adaptive, 10)
+        }
     };
     let mut solver = Solver::new(integrator, n);
     // Only RK4 is stateless between calls: Dormand–Prince carries its step size, so for
@@ -191,7 +193,7 @@ pub(super) fn run(
         let target = theta0 + (k + 1) as f64 * angle;
         let tol = 1e-12f64.max(8.0 * f64::EPSILON * target.abs());
         let t_sample = t;
-        let mut f = |tt: f64, xx: &[f64], dx: &mut [f64]| plant.derivatives(tt, xx, u, dx);
+        let mut f = crate::plant::Held { plant, u };
         // The speed at (t, x), carried from one step's end to the next step's start.
         let mut v = truth.velocity;
         let leg = loop {
