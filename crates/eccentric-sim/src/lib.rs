@@ -14,9 +14,11 @@
 
 pub mod aec_theory;
 pub mod afc_theory;
+pub mod calibration;
 pub mod controller;
 pub mod design;
 pub mod disturbance;
+pub mod identify;
 pub mod lti;
 pub mod metrics;
 pub mod ode;

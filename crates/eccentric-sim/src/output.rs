@@ -31,7 +31,8 @@ pub enum OutputError {
     Plot(#[from] crate::plot::PlotError),
 }
 
-fn io(path: &Path) -> impl FnOnce(std::io::Error) -> OutputError + '_ {
+/// Maps an I/O error to an [`OutputError`] naming `path`.
+pub fn io(path: &Path) -> impl FnOnce(std::io::Error) -> OutputError + '_ {
     move |source| OutputError::Io {
         path: path.to_owned(),
         source,
@@ -86,14 +87,14 @@ pub fn run_metrics(scenario: &Scenario, run: &Run) -> Value {
     let mut last = serde_json::Map::new();
     let base = crate::simulate::base_columns(scenario.plant_kind()).len();
     for spec in &trace.specs()[base..] {
-        if let Some(v) = trace.column(spec.name).and_then(|c| c.last()) {
-            last.insert(spec.name.to_owned(), json!(v));
+        if let Some(v) = trace.column(&spec.name).and_then(|c| c.last()) {
+            last.insert(spec.name.to_string(), json!(v));
         }
     }
     json!({
         "completed": run.result.stop.is_none(),
         "stopped_at": run.result.stop.as_ref().map(|s| s.t),
-        "stop_reason": run.result.stop.as_ref().map(|s| s.reason.clone()),
+        "stop_reason": run.result.stop.as_ref().map(|s| s.reason.to_string()),
         "samples": trace.len(),
         "whole": whole,
         "windows": windows,
@@ -147,7 +148,7 @@ pub fn default_panels(kind: PlantKind, trace: &TimeResponse) -> Vec<Panel> {
         ],
         PlantKind::Output => {
             let base = crate::simulate::OUTPUT_COLUMNS.len();
-            let internals: Vec<&str> = trace.specs()[base..].iter().map(|s| s.name).collect();
+            let internals: Vec<&str> = trace.specs()[base..].iter().map(|s| &*s.name).collect();
             let mut p = vec![
                 panel("Output", &["y"]),
                 panel("Command", &["u"]),
@@ -260,14 +261,27 @@ pub fn write_outputs(
     runs: &[Run],
     dir: &Path,
 ) -> Result<Written, OutputError> {
+    write_all_or_nothing(dir, &scenario.name, |staging| {
+        write_staged(scenario, runs, staging)
+    })
+}
+
+/// Creates `dir` if needed and lets `write` fill a fresh staging folder inside it
+/// (named after `tag` and the process); the files `write` returns (relative paths) are
+/// moved into `dir` only when it succeeded, so a failure leaves nothing that looks
+/// complete.
+pub fn write_all_or_nothing<E: From<OutputError>>(
+    dir: &Path,
+    tag: &str,
+    write: impl FnOnce(&Path) -> Result<Vec<PathBuf>, E>,
+) -> Result<Written, E> {
     std::fs::create_dir_all(dir).map_err(io(dir))?;
-    let staging = dir.join(format!(".staging-{}-{}", scenario.name, std::process::id()));
+    let staging = dir.join(format!(".staging-{tag}-{}", std::process::id()));
     if staging.exists() {
         std::fs::remove_dir_all(&staging).map_err(io(&staging))?;
     }
     std::fs::create_dir(&staging).map_err(io(&staging))?;
-    let result = write_staged(scenario, runs, &staging);
-    let files = match result {
+    let files = match write(&staging) {
         Ok(files) => files,
         Err(e) => {
             let _ = std::fs::remove_dir_all(&staging);

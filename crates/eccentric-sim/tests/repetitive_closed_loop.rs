@@ -3,11 +3,14 @@
 //! scenario files.
 
 use eccentric::repetitive::{
-    FirstOrderModel, InnerLoop, IntervalModel, RepetitiveConfig, RepetitiveParams,
+    FirstOrderModel, InnerLoop, IntervalModel, RepetitiveConfig, RepetitiveParams, RepetitiveState,
 };
-use eccentric_sim::controller::RepetitiveController;
+use eccentric_sim::controller::Adapted;
+
+/// The core's repetitive compensator over a `Vec` buffer, in the generic adapter.
+type RepetitiveController = Adapted<RepetitiveConfig<f64, Vec<f64>>>;
 use eccentric_sim::design::k1::{ControlPenalty, design_k1};
-use eccentric_sim::disturbance::{Disturbance, Harmonic, HarmonicSeries};
+use eccentric_sim::disturbance::{Disturbance, HarmonicSeries};
 use eccentric_sim::ode::Integrator;
 use eccentric_sim::plant::FirstOrderRotor;
 use eccentric_sim::reference::Reference;
@@ -48,7 +51,8 @@ fn compensator(
         output_limit: f64::INFINITY,
     })
     .unwrap();
-    RepetitiveController::new(config, 1.0)
+    let state = RepetitiveState::new(&config, vec![0.0; config.state_len()]).unwrap();
+    Adapted::new(config, state).with_stall_timeout(1.0)
 }
 
 fn run(p: &FirstOrderRotor, r: &Reference, c: &mut RepetitiveController, t: f64) -> Simulated {
@@ -174,7 +178,7 @@ fn the_scenario_files_run_one_row_per_angle_sample() {
     let runs = s.run();
     let trace = &runs[0].result.trace;
     assert!(runs[0].result.stop.is_none());
-    let names: Vec<&str> = trace.specs().iter().map(|c| c.name).collect();
+    let names: Vec<&str> = trace.specs().iter().map(|c| &*c.name).collect();
     assert_eq!(
         &names[..7],
         [
@@ -213,21 +217,12 @@ fn an_output_disturbance_is_rejected_too() {
     // v2(θ) = 0.5 sin θ + 0.2 cos 2θ on the speed (eq. (1)'s second line), from t = 1 s at
     // 10 rad/s: the sampled error falls to the rounding level in a few revolutions.
     let mut p = rotor(0.1, 1.0, 1.0, 10.0);
-    let series = HarmonicSeries::new(
-        1.0,
-        vec![
-            Harmonic {
-                order: 1,
-                amplitude: 0.5,
-                phase: -std::f64::consts::FRAC_PI_2,
-            },
-            Harmonic {
-                order: 2,
-                amplitude: 0.2,
-                phase: 0.0,
-            },
-        ],
-    );
+    let mut series = HarmonicSeries::single(0.5, 1.0, -std::f64::consts::FRAC_PI_2);
+    series.harmonics.push(eccentric_sim::disturbance::Harmonic {
+        order: 2,
+        amplitude: 0.2,
+        phase: 0.0,
+    });
     p.output_disturbance = Disturbance::SwitchedPosition { series, start: 1.0 };
     let k1_bar = design_k1(11, 1.0, ControlPenalty::StepIncrements)
         .unwrap()

@@ -69,23 +69,89 @@
 //!   hold fed the plant;
 //! * the measured velocity and the reference are interpolated *linearly* between their
 //!   samples at `t_{k−1}` and `t_k` (so no sample is extrapolated, and no delay is added);
-//! * the interval is integrated by `substeps` classical Runge–Kutta (RK4) steps.
+//! * the interval is integrated in `substeps` steps of `h/substeps` by one of two
+//!   [`Integrator`]s:
+//!   * [`Integrator::Rk4`] (the default): classical Runge–Kutta on the whole field, four
+//!     serial evaluations of (27)–(30) a step, error `O((h/m)⁴)`;
+//!   * [`Integrator::ExponentialTrapezoid`]: the `(v̂, ẑ1)` pair is linear with constant
+//!     coefficients, `d/dt (v̂, ẑ1) = A (v̂, ẑ1) + f`, `A = [[−k0/J, 1/J], [−k1, 0]]`,
+//!     driven by `f = ((u + k0 v)/J, k1 v − s k1 (v_d − v) + v θ̂ ẑ2)`; its exact flow
+//!     for a forcing linear over the step, `x₁ = Φ x₀ + G0 f₀ + G1 f₁` with
+//!     `Φ = e^{A dt}` and `G0`, `G1` from the exponential of the augmented matrix, is
+//!     computed once at construction. The rest is slow: `ẑ2` by the trapezoidal rule on
+//!     (29), and `θ̂` — not `φ̂`, whose rate has `v³` terms that cancel against those of
+//!     `(Jγ/2) v² ẑ2` — by the trapezoidal rule on
+//!     `dθ̂/dt = −γ v ẑ2 (ẑ1 + u) + 2 (Jγ/2) v v̇ ẑ2`, which is (25) with (29)–(30) along
+//!     the interpolated velocity (`v̇` its slope); the coupling term `v θ̂ ẑ2` at the end
+//!     of the step takes an Euler predictor of `ẑ2` and `θ̂`. It is second order, like
+//!     the interpolation, so the discrete observer's error against the continuous one
+//!     is the same: within 5 % of RK4's at `h` = 4 ms and below it at 1–2 ms (tested),
+//!     with one evaluation of the nonlinear terms at each end of the step instead of four
+//!     serial ones. It changes the rig's reproduced numbers in their third digit
+//!     (within the discretisation's own error; no verdict), which is why it is not yet
+//!     the default.
 //!
-//! The linear interpolation of a smooth velocity has an `O(h²)` error, RK4 an `O((h/m)⁴)`
-//! one, so the discrete observer follows the continuous observer driven by the same
-//! signals to `O(h²)` (tested). In closed loop the command itself is held, a half-sample
+//! The linear interpolation of a smooth velocity has an `O(h²)` error, so the discrete
+//! observer follows the continuous observer driven by the same signals to `O(h²)` with
+//! either integrator (tested). In closed loop the command itself is held, a half-sample
 //! delay that any sampled controller has, so the sampled loop differs from the
-//! continuous-time loop by `O(h)` (tested in the simulator).
+//! continuous-time loop by `O(h)` (tested in the simulator), unless the command is led.
 //!
 //! The velocity interpolation also means `φ̂` integrates (30) with the acceleration of the
 //! interpolant; (25) is then evaluated with the sampled `v_k`, which keeps `θ̂` consistent
 //! with (19) to the same order.
 //!
+//! ### The command lead
+//!
+//! The command of sample `k` acts over `[t_k, t_{k+1}]`; computed from the states at
+//! `t_k`, it is half a sample late on average, and on the converged Section III loop that
+//! leaves the sampled loop's tracking error 11 times the continuous loop's (RMS over the
+//! last second of 40 s: 8.2e-4 against 7.3e-5 rad/s). [`AecConfig::with_command_lead`]
+//! evaluates the two terms that move within the interval a lead `ℓ` ahead, `ℓ = h/2`
+//! centring them on it, as the AFC does with its phase:
+//!
+//! ```text
+//! u_k = J (a_d,k + ℓ (a_d,k − a_d,k−1)/h) − k_v (v_k − v_d,k) − s (ẑ1 + ℓ v_k θ̂ ẑ2)
+//! ```
+//!
+//! the disturbance estimate along the internal model (6) (`dz1/dt = v ω² z2`) and the
+//! reference acceleration by its last difference. On the same loop the error is then
+//! within 6 % of the continuous loop's (7.7e-5 rad/s; tested in the simulator). The
+//! observer integrates the command actually held, so (27)–(30) and Theorem 1 are
+//! untouched: the lead changes only which command the plant receives, by `O(h)`.
+//!
+//! ## Bad measurements and bounded adaptation
+//!
+//! A sample is refused ([`crate::fault`]) when the reference is not finite, or the
+//! measured velocity fails the configuration's [`Plausibility`] check (by default only
+//! NaN and ±∞; [`AecConfig::with_plausibility`] adds a speed range and an acceleration
+//! bound), or the new states would not be finite: the last command is held, the states
+//! stay as they were, [`AecState::fault`] counts it. The next accepted sample integrates
+//! the observer over the whole time since the last accepted one (the command really was
+//! held over it; the velocity is interpolated linearly across the gap), up to
+//! [`MAX_CATCH_UP`] intervals, beyond which the time is skipped; a long fault thus costs
+//! a phase error of the internal model of `ω v` times the skipped time, which the
+//! observer corrects at the rate of its slow root.
+//!
+//! [`AecConfig::with_theta_range`] projects `θ̂` onto `[θ_min, θ_max]` at every sample
+//! (and resets `φ̂` by (25) so that the two agree). Projection is the standard bounded
+//! adaptation of the literature, and it keeps Theorem 1: if `ω² ∈ [θ_min, θ_max]`, the
+//! projected estimate is never farther from `ω²` than the unprojected one
+//! (`|Proj(θ̂) − ω²| ≤ |θ̂ − ω²|`, the interval being convex), so the `γ⁻¹ θ̃²` term of `V`
+//! can only fall at a projection and `dV/dt ≤ 0` holds between them; if `ω²` is outside
+//! the interval the guarantee is lost (θ̂ sticks at the bound). `θ = ω² ≥ 0` always, so
+//! `θ_min = 0` is safe; `θ_max` is the largest number of disturbance cycles per radian,
+//! squared, that the machine can have. Without it, an accepted glitch drives `θ̂` where
+//! the adaptation never brings it back (issue 11: `θ̂ = 72.6` for 0.04 after a
+//! +200 rad/s sample).
+//!
 //! ### Stable range of the discretisation
 //!
 //! The fastest root of the (v̂, ẑ1) pair, of modulus `ρ = max(|λ|)` from the polynomial
 //! above, must lie in RK4's stability region: [`AecConfig::new`] refuses
-//! `ρ h / substeps > 2.5` (the region reaches −2.785 on the real axis). For accuracy the
+//! `ρ h / substeps > 2.5` (the region reaches −2.785 on the real axis). (The exponential
+//! step integrates that pair exactly and would not need the bound; it is kept, so that
+//! the choice of integrator never changes which configurations are accepted.) For accuracy the
 //! internal model's oscillation per substep, `ω |v| h / substeps`, should also stay well
 //! below 1; that depends on the unknown `ω` and is the user's to check (at the paper's
 //! `ω = 0.2`, `|v| ≤ 20` rad/s, `h = 1` ms it is 0.004).
@@ -128,8 +194,10 @@
 //! precisely the command this type returns and integrates.
 //! [`crate::friction::FrictionCompensated`] composes the two that way.
 
-use crate::validate::positive;
-use crate::{ConfigError, Float, Measurement, Mode, Setpoint, VelocityController};
+use crate::compensator::{Compensator, Signal, Split, Trigger, VelocityInput};
+use crate::fault::{FAULT_SIGNALS, FaultKind, FaultState, Plausibility, all_finite};
+use crate::validate::{non_negative, positive};
+use crate::{ConfigError, Float, Measurement, Mode, Setpoint};
 
 /// Physical parameters of an [`AecConfig`], in SI units.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -189,7 +257,50 @@ pub struct AecConfig<T> {
     dt: T,
     /// Optional handling of velocity reversals.
     reversal: Option<ReversalHandling<T>>,
+    /// The discretisation of the observer.
+    integrator: Integrator,
+    /// The exact flow of the linear `(v̂, ẑ1)` pair over one substep.
+    linear: LinearFlow<T>,
+    /// The check of the measured velocity.
+    plausibility: Plausibility<T>,
+    /// The projection interval of `θ̂`, `[θ_min, θ_max]`.
+    theta_range: (T, T),
+    /// Lead `ℓ` (s) of the disturbance estimate in the command (item A3).
+    command_lead: T,
 }
+
+/// How the observer (27)–(30) is integrated over a sample interval (see the module docs).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Integrator {
+    /// The classical fourth-order Runge–Kutta method on the whole field (4 serial
+    /// evaluations of (27)–(30) per substep). The default: every shipped result was
+    /// computed with it.
+    #[default]
+    Rk4,
+    /// The linear `(v̂, ẑ1)` pair by its exact flow, `θ̂` and `ẑ2` by the trapezoidal rule
+    /// with an Euler predictor: second order like the whole discretisation, as accurate
+    /// as RK4 against the continuous observer (tested), at about a third of the
+    /// latency (see `docs/performance.md`).
+    ExponentialTrapezoid,
+}
+
+/// `x(t + dt) = Φ x(t) + G0 f(t) + G1 f(t + dt)`: the exact solution over one substep of
+/// `dx/dt = A x + f` for `x = (v̂, ẑ1)`, `A = [[−k0/J, 1/J], [−k1, 0]]` and a forcing `f`
+/// linear in time, with `f = ((u + k0 v)/J, k1 v + s k1 (v − v_d) + n)`, `n = v θ̂ ẑ2`,
+/// expanded: row `i` of the flow is
+/// `Φ_i x + k_i · (u, v0, v1, n0, n1) + s m_i · (v0 − v_d0, v1 − v_d1)`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct LinearFlow<T> {
+    phi: [[T; 2]; 2],
+    rows: [[T; 5]; 2],
+    mode_rows: [[T; 2]; 2],
+    half_dt: T,
+    two_c_over_dt: T,
+}
+
+/// At most this many sample intervals are integrated at once after refused samples; the
+/// time of a longer fault beyond them is skipped (see the module docs).
+pub const MAX_CATCH_UP: u32 = 8;
 
 /// The estimates of the observer and the sample it last saw.
 ///
@@ -216,6 +327,8 @@ pub struct AecState<T> {
     pub last_velocity: T,
     /// Reference velocity at the last sample (rad/s).
     pub last_reference: T,
+    /// Reference acceleration at the last sample (rad/s²), for the command lead.
+    pub last_acceleration: T,
     /// Command returned at the last sample (N m), held until this sample.
     pub last_command: T,
     /// Mode the last command was computed in.
@@ -226,6 +339,10 @@ pub struct AecState<T> {
     pub direction: T,
     /// Whether `θ̂` was held over the last interval ([`ReversalHandling::freeze`]).
     pub adaptation_frozen: bool,
+    /// Whether `θ̂` was projected onto [`AecConfig::theta_range`] at the last sample.
+    pub theta_projected: bool,
+    /// Refused samples (see [`crate::fault`]).
+    pub fault: FaultState<T>,
 }
 
 impl<T: Float> AecState<T> {
@@ -247,10 +364,13 @@ impl<T: Float> AecState<T> {
             primed: false,
             last_velocity: T::zero(),
             last_reference: T::zero(),
+            last_acceleration: T::zero(),
             last_command: T::zero(),
             last_mode: Mode::Predictor,
             direction: T::zero(),
             adaptation_frozen: false,
+            theta_projected: false,
+            fault: FaultState::new(),
         }
     }
 
@@ -259,6 +379,17 @@ impl<T: Float> AecState<T> {
         self.z1_hat
     }
 }
+
+/// The AEC's telemetry, in the order [`Compensator::telemetry`] reports it.
+pub const AEC_SIGNALS: [Signal; 7] = [
+    Signal::new("disturbance_estimate", "N m", "estimate ẑ1"),
+    Signal::new("theta_hat", "-", "estimate θ̂ of ω²"),
+    Signal::new("z2_hat", "N m", "estimate ẑ2"),
+    Signal::new("v_hat", "rad/s", "estimate v̂"),
+    Signal::new("s", "-", "mode s"),
+    FAULT_SIGNALS[0],
+    FAULT_SIGNALS[1],
+];
 
 impl<T: Float> Default for AecState<T> {
     fn default() -> Self {
@@ -337,7 +468,84 @@ impl<T: Float> AecConfig<T> {
             c: inertia * gamma / T::of(2.0),
             dt,
             reversal: None,
+            integrator: Integrator::default(),
+            linear: LinearFlow::new(
+                inertia.as_f64(),
+                k0.as_f64(),
+                k1.as_f64(),
+                gamma.as_f64(),
+                dt.as_f64(),
+            ),
+            plausibility: Plausibility::finite_only(),
+            theta_range: (T::neg_infinity(), T::infinity()),
+            command_lead: T::zero(),
         })
+    }
+
+    /// This configuration with the observer integrated by `integrator`.
+    pub fn with_integrator(self, integrator: Integrator) -> Self {
+        Self { integrator, ..self }
+    }
+
+    /// The observer's discretisation.
+    pub fn integrator(&self) -> Integrator {
+        self.integrator
+    }
+
+    /// This configuration with the measured velocity checked by `plausibility` (range in
+    /// rad/s, rate in rad/s²; see [`crate::fault`] and the module docs).
+    pub fn with_plausibility(self, plausibility: Plausibility<T>) -> Self {
+        Self {
+            plausibility,
+            ..self
+        }
+    }
+
+    /// The plausibility check of the measured velocity.
+    pub fn plausibility(&self) -> &Plausibility<T> {
+        &self.plausibility
+    }
+
+    /// This configuration with `θ̂` projected onto `[min, max]` at every sample (see the
+    /// module docs). `min < max`, neither NaN (infinite bounds allowed); else a
+    /// [`ConfigError`] on `theta_range`.
+    pub fn with_theta_range(self, min: T, max: T) -> Result<Self, ConfigError> {
+        if min.is_nan() || max.is_nan() {
+            return Err(ConfigError::NotFinite {
+                field: "theta_range",
+            });
+        }
+        if min >= max {
+            return Err(ConfigError::OutOfRange {
+                field: "theta_range",
+                reason: "the lower bound must be below the upper bound",
+            });
+        }
+        Ok(Self {
+            theta_range: (min, max),
+            ..self
+        })
+    }
+
+    /// The projection interval of `θ̂` (`(−∞, ∞)` unless set).
+    pub fn theta_range(&self) -> (T, T) {
+        self.theta_range
+    }
+
+    /// This configuration with the disturbance estimate in the command led by `lead`
+    /// seconds (`h/2` centres the held command on its interval; see the module docs).
+    /// At least 0 and finite, else a [`ConfigError`] on `command_lead`.
+    pub fn with_command_lead(self, lead: T) -> Result<Self, ConfigError> {
+        let command_lead = non_negative("command_lead", lead)?;
+        Ok(Self {
+            command_lead,
+            ..self
+        })
+    }
+
+    /// The lead of the disturbance estimate in the command (s); 0 unless set.
+    pub fn command_lead(&self) -> T {
+        self.command_lead
     }
 
     /// This configuration with the reversal handling `reversal` (see the module docs).
@@ -371,7 +579,7 @@ impl<T: Float> AecConfig<T> {
     /// The continuous-time right-hand side of the observer, eqs. (27)–(30).
     ///
     /// Exposed so that a reference solution, a Lyapunov check or a different integrator
-    /// can use exactly the vector field that [`AecConfig::update`] integrates.
+    /// can use exactly the vector field that [`Compensator::update`] integrates.
     pub fn derivatives(
         &self,
         q: &ObserverStates<T>,
@@ -413,34 +621,59 @@ impl<T: Float> AecConfig<T> {
         }
     }
 
-    /// Processes one sample: integrates the observer over the last interval, then returns
-    /// the command (26) for the next one.
-    pub fn update(
+    /// One sample (see [`Compensator::update`]): checks the sample, integrates the
+    /// observer over the interval since the last accepted sample, then returns the
+    /// command (26) for the next one; a refused sample holds the last command.
+    fn sample(
         &self,
         state: &mut AecState<T>,
         setpoint: &Setpoint<T>,
         measurement: &Measurement<T>,
     ) -> T {
+        let h = self.params.sample_time;
         let v = measurement.velocity;
         let vd = setpoint.velocity;
+        let refused = if !all_finite([vd, setpoint.acceleration]) {
+            Some(FaultKind::NotFinite)
+        } else {
+            self.plausibility.check(&state.fault, v, h)
+        };
+        if let Some(kind) = refused {
+            state.fault.reject(kind, h);
+            return state.last_command;
+        }
+        let c = self.c;
         let band = self.reversal.map_or(T::zero(), |r| r.speed);
         let mut held = None;
-        if state.primed {
+        let mut frozen = state.adaptation_frozen;
+        let mut q = if state.primed {
             let freeze = self.reversal.is_some_and(|r| r.freeze)
                 && (v.abs() < band || state.last_velocity.abs() < band);
             held = freeze.then_some(state.theta_hat);
-            self.integrate(state, v, vd, held);
+            frozen = freeze;
+            let intervals = state.fault.consecutive.saturating_add(1).min(MAX_CATCH_UP);
+            let mut q = self.integrate(state, v, vd, held, intervals);
             if let Some(theta) = held {
-                state.phi_hat = theta - self.c * v * v * state.z2_hat;
+                q.phi_hat = theta - c * v * v * q.z2_hat;
             }
-            state.adaptation_frozen = freeze;
+            q
         } else {
-            state.v_hat = v;
-            state.phi_hat = state.theta_hat - self.c * v * v * state.z2_hat;
-            state.primed = true;
-        }
+            ObserverStates {
+                v_hat: v,
+                z1_hat: state.z1_hat,
+                z2_hat: state.z2_hat,
+                phi_hat: state.theta_hat - c * v * v * state.z2_hat,
+            }
+        };
         // (25); a held θ̂ is kept exactly, not recomputed through φ̂.
-        state.theta_hat = held.unwrap_or_else(|| self.theta_hat(state.phi_hat, state.z2_hat, v));
+        let mut theta = held.unwrap_or_else(|| self.theta_hat(q.phi_hat, q.z2_hat, v));
+        // Projection onto [θ_min, θ_max] (see the module docs).
+        let (lo, hi) = self.theta_range;
+        let projected = theta < lo || theta > hi;
+        if projected {
+            theta = theta.max(lo).min(hi);
+            q.phi_hat = theta - c * v * v * q.z2_hat;
+        }
         let direction = if v > band {
             T::one()
         } else if v < -band {
@@ -450,39 +683,184 @@ impl<T: Float> AecConfig<T> {
         };
         let reversed = state.direction != T::zero() && direction != state.direction;
         if reversed && self.reversal.is_some_and(|r| r.flip) {
-            state.z1_hat = -state.z1_hat;
-            state.z2_hat = -state.z2_hat;
-            state.phi_hat = state.theta_hat - self.c * v * v * state.z2_hat;
+            q.z1_hat = -q.z1_hat;
+            q.z2_hat = -q.z2_hat;
+            q.phi_hat = theta - c * v * v * q.z2_hat;
         }
-        state.direction = direction;
         let s: T = state.mode.s();
         let p = &self.params;
-        let u = p.inertia * setpoint.acceleration - p.kv * (v - vd) - s * state.z1_hat;
+        // With a lead ℓ, the estimate and the feedforward a lead ahead: the estimate by
+        // the internal model (6), dẑ1/dt ≈ v θ̂ ẑ2, the reference acceleration by its
+        // last difference.
+        let lead = self.command_lead;
+        let ad = setpoint.acceleration;
+        let (estimate, ad) = if lead > T::zero() {
+            let jerk = if state.primed {
+                (ad - state.last_acceleration) / h
+            } else {
+                T::zero()
+            };
+            (q.z1_hat + lead * v * theta * q.z2_hat, ad + lead * jerk)
+        } else {
+            (q.z1_hat, ad)
+        };
+        let u = p.inertia * ad - p.kv * (v - vd) - s * estimate;
+        if !all_finite([q.v_hat, q.z1_hat, q.z2_hat, q.phi_hat, theta, u]) {
+            state.fault.reject(FaultKind::Result, h);
+            return state.last_command;
+        }
+        state.v_hat = q.v_hat;
+        state.z1_hat = q.z1_hat;
+        state.z2_hat = q.z2_hat;
+        state.phi_hat = q.phi_hat;
+        state.theta_hat = theta;
+        state.primed = true;
+        state.adaptation_frozen = frozen;
+        state.theta_projected = projected;
+        state.direction = direction;
         state.last_velocity = v;
         state.last_reference = vd;
+        state.last_acceleration = setpoint.acceleration;
         state.last_command = u;
         state.last_mode = state.mode;
+        state.fault.accept(v);
         u
     }
 
-    /// RK4 over `[t_{k−1}, t_k]` with the held command and linearly interpolated signals.
-    fn integrate(&self, state: &mut AecState<T>, v1: T, vd1: T, held: Option<T>) {
-        let v0 = state.last_velocity;
-        let vd0 = state.last_reference;
-        let m = self.params.substeps;
-        let inv_m = T::one() / T::of(f64::from(m));
-        let half = T::of(0.5);
-        let input_at = |fraction: T| ObserverInput {
-            velocity: v0 + (v1 - v0) * fraction,
-            command: state.last_command,
-            reference: vd0 + (vd1 - vd0) * fraction,
-            s: state.last_mode.s(),
-        };
-        let mut q = ObserverStates {
+    /// The observer integrated from the last accepted sample to this one, `intervals`
+    /// sample periods, with the held command and linearly interpolated signals.
+    fn integrate(
+        &self,
+        state: &AecState<T>,
+        v1: T,
+        vd1: T,
+        held: Option<T>,
+        intervals: u32,
+    ) -> ObserverStates<T> {
+        let q = ObserverStates {
             v_hat: state.v_hat,
             z1_hat: state.z1_hat,
             z2_hat: state.z2_hat,
             phi_hat: state.phi_hat,
+        };
+        let (v0, vd0) = (state.last_velocity, state.last_reference);
+        let u = state.last_command;
+        let compensating = state.last_mode == Mode::Compensator;
+        let s: T = state.last_mode.s();
+        match self.integrator {
+            Integrator::ExponentialTrapezoid if intervals == 1 && self.params.substeps == 1 => {
+                self.exponential_trapezoid(q, [v0, v1], [vd0, vd1], u, compensating, held)
+            }
+            Integrator::ExponentialTrapezoid => {
+                let m = self.params.substeps * intervals;
+                let inv_m = T::one() / T::of(f64::from(m));
+                let (dv, dvd) = ((v1 - v0) * inv_m, (vd1 - vd0) * inv_m);
+                let mut q = q;
+                let (mut w, mut r) = (v0, vd0);
+                for j in 1..=m {
+                    let (w1, r1) = if j == m {
+                        (v1, vd1)
+                    } else {
+                        let f = T::of(f64::from(j));
+                        (v0 + dv * f, vd0 + dvd * f)
+                    };
+                    q = self.exponential_trapezoid(q, [w, w1], [r, r1], u, compensating, held);
+                    (w, r) = (w1, r1);
+                }
+                q
+            }
+            Integrator::Rk4 => self.rk4(q, [v0, v1], [vd0, vd1], u, s, held, intervals),
+        }
+    }
+
+    /// One substep of the default discretisation (see the module docs) from `q` at the
+    /// velocities `w = [w0, w1]` and references `r` at its two ends.
+    #[inline]
+    fn exponential_trapezoid(
+        &self,
+        q: ObserverStates<T>,
+        w: [T; 2],
+        r: [T; 2],
+        u: T,
+        compensating: bool,
+        held: Option<T>,
+    ) -> ObserverStates<T> {
+        let flow = &self.linear;
+        let (dt, half_dt, c, gamma) = (self.dt, flow.half_dt, self.c, self.params.gamma);
+        let [w0, w1] = w;
+        let ObserverStates {
+            v_hat,
+            z1_hat: z1,
+            z2_hat: z2,
+            phi_hat: phi,
+        } = q;
+        // θ̂ = φ̂ + c v² ẑ2 moves slowly: along the interpolated velocity (slope
+        // w' = (w1 − w0)/dt) and with dẑ2/dt = −v ẑ1, (25) and (30) give
+        // dθ̂/dt = −γ v ẑ2 (ẑ1 + u) + 2 c v w' ẑ2, free of the v³ terms that make φ̂ fast.
+        let slope2 = flow.two_c_over_dt * (w1 - w0);
+        let theta_rate = |w: T, z1: T, z2: T| w * z2 * (slope2 - gamma * (z1 + u));
+        let (th0, dth0) = match held {
+            Some(theta) => (theta, T::zero()),
+            None => (phi + c * w0 * w0 * z2, theta_rate(w0, z1, z2)),
+        };
+        // Euler predictor of ẑ2 and θ̂ at the end, for the coupling term v θ̂ ẑ2 of (28).
+        let z2p = z2 - dt * w0 * z1;
+        let th1 = th0 + dt * dth0;
+        let (n0, n1) = (w0 * th0 * z2, w1 * th1 * z2p);
+        // The exact flow of the linear pair, its forcing expanded (LinearFlow::new).
+        let (e0, e1) = (w0 - r[0], w1 - r[1]);
+        let pair = |i: usize| {
+            let k = &flow.rows[i];
+            let base = (flow.phi[i][0] * v_hat + flow.phi[i][1] * z1 + k[0] * u)
+                + (k[1] * w0 + k[2] * w1)
+                + (k[3] * n0 + k[4] * n1);
+            if compensating {
+                let m = &flow.mode_rows[i];
+                base + (m[0] * e0 + m[1] * e1)
+            } else {
+                base
+            }
+        };
+        let (v_new, z1_new) = (pair(0), pair(1));
+        // (29) and θ̂ by the trapezoidal rule; φ̂ back from θ̂ by (25).
+        let z2_new = z2 - half_dt * (w0 * z1 + w1 * z1_new);
+        let phi_new = match held {
+            Some(_) => phi,
+            None => {
+                let theta = th0 + half_dt * (dth0 + theta_rate(w1, z1_new, z2_new));
+                theta - c * w1 * w1 * z2_new
+            }
+        };
+        ObserverStates {
+            v_hat: v_new,
+            z1_hat: z1_new,
+            z2_hat: z2_new,
+            phi_hat: phi_new,
+        }
+    }
+
+    /// RK4 over the span with the held command and linearly interpolated signals.
+    #[allow(clippy::too_many_arguments)]
+    fn rk4(
+        &self,
+        mut q: ObserverStates<T>,
+        w: [T; 2],
+        r: [T; 2],
+        u: T,
+        s: T,
+        held: Option<T>,
+        intervals: u32,
+    ) -> ObserverStates<T> {
+        let [v0, v1] = w;
+        let [vd0, vd1] = r;
+        let m = self.params.substeps * intervals;
+        let inv_m = T::one() / T::of(f64::from(m));
+        let half = T::of(0.5);
+        let input_at = |fraction: T| ObserverInput {
+            velocity: v0 + (v1 - v0) * fraction,
+            command: u,
+            reference: vd0 + (vd1 - vd0) * fraction,
+            s,
         };
         let dt = self.dt;
         for j in 0..m {
@@ -501,11 +879,103 @@ impl<T: Float> AecConfig<T> {
                 .axpy(T::of(2.0) * sixth, k3)
                 .axpy(sixth, k4);
         }
-        state.v_hat = q.v_hat;
-        state.z1_hat = q.z1_hat;
-        state.z2_hat = q.z2_hat;
-        state.phi_hat = q.phi_hat;
+        q
     }
+}
+
+impl<T: Float> LinearFlow<T> {
+    /// `Φ`, `G0`, `G1` over `dt`, computed in f64 from the matrix exponential of the
+    /// augmented system `d/dt (x, p, q) = (A x + p, q, 0)`, whose flow over `dt` is
+    /// `[[Φ, Γ0, Γq], [0, I, dt I], [0, 0, I]]`; then `G1 = Γq/dt`, `G0 = Γ0 − G1`, and
+    /// the forcing expanded into the rows.
+    fn new(inertia: f64, k0: f64, k1: f64, gamma: f64, dt: f64) -> Self {
+        let mut e = [[0.0f64; 6]; 6];
+        e[0][0] = -k0 / inertia;
+        e[0][1] = 1.0 / inertia;
+        e[1][0] = -k1;
+        for i in 0..2 {
+            e[i][2 + i] = 1.0;
+            e[2 + i][4 + i] = 1.0;
+        }
+        for row in &mut e {
+            for x in row.iter_mut() {
+                *x *= dt;
+            }
+        }
+        let x = expm(&e);
+        let mut rows = [[T::zero(); 5]; 2];
+        let mut mode_rows = [[T::zero(); 2]; 2];
+        let mut phi = [[T::zero(); 2]; 2];
+        for i in 0..2 {
+            phi[i] = [T::of(x[i][0]), T::of(x[i][1])];
+            let g1 = [x[i][4] / dt, x[i][5] / dt];
+            let g0 = [x[i][2] - g1[0], x[i][3] - g1[1]];
+            rows[i] = [
+                (g0[0] + g1[0]) / inertia,
+                g0[0] * k0 / inertia + g0[1] * k1,
+                g1[0] * k0 / inertia + g1[1] * k1,
+                g0[1],
+                g1[1],
+            ]
+            .map(T::of);
+            mode_rows[i] = [k1 * g0[1], k1 * g1[1]].map(T::of);
+        }
+        Self {
+            phi,
+            rows,
+            mode_rows,
+            half_dt: T::of(0.5 * dt),
+            two_c_over_dt: T::of(inertia * gamma / dt),
+        }
+    }
+}
+
+/// The matrix exponential of a 6×6 matrix by scaling and squaring of its Taylor series
+/// (the argument is scaled until its infinity norm is below 1/2; 20 terms then leave a
+/// truncation error below 1e-25 relative).
+#[allow(clippy::needless_range_loop)]
+fn expm(a: &[[f64; 6]; 6]) -> [[f64; 6]; 6] {
+    let norm = a
+        .iter()
+        .map(|row| row.iter().map(|v| v.abs()).sum::<f64>())
+        .fold(0.0, f64::max);
+    let mut squarings = 0;
+    let mut scale = 1.0;
+    while norm * scale > 0.5 && squarings < 200 {
+        scale *= 0.5;
+        squarings += 1;
+    }
+    let mul = |x: &[[f64; 6]; 6], y: &[[f64; 6]; 6]| {
+        let mut z = [[0.0f64; 6]; 6];
+        for i in 0..6 {
+            for j in 0..6 {
+                z[i][j] = (0..6).map(|k| x[i][k] * y[k][j]).sum();
+            }
+        }
+        z
+    };
+    let mut m = *a;
+    for row in &mut m {
+        for x in row.iter_mut() {
+            *x *= scale;
+        }
+    }
+    // Horner: I + M (I + M/2 (I + M/3 (…))).
+    let mut acc = [[0.0f64; 6]; 6];
+    for k in (1..=20).rev() {
+        let mut t = mul(&m, &acc);
+        for i in 0..6 {
+            for j in 0..6 {
+                t[i][j] /= k as f64;
+            }
+            t[i][i] += 1.0;
+        }
+        acc = t;
+    }
+    for _ in 0..squarings {
+        acc = mul(&acc, &acc);
+    }
+    acc
 }
 
 /// Largest root modulus of `λ² + (k0/J) λ + k1/J`, the observer's (v̂, ẑ1) pair.
@@ -521,33 +991,40 @@ fn observer_spectral_radius<T: Float>(inertia: T, k0: T, k1: T) -> T {
 }
 
 /// An [`AecConfig`] together with its [`AecState`]: the compensator as one object.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Aec<T> {
-    config: AecConfig<T>,
-    /// The observer's estimates, readable (and the mode writable) at every sample.
-    pub state: AecState<T>,
-}
+pub type Aec<T> = Split<AecConfig<T>, AecState<T>>;
 
-impl<T: Float> Aec<T> {
-    /// Pairs a configuration with an initial state.
-    pub fn new(config: AecConfig<T>, state: AecState<T>) -> Self {
-        Self { config, state }
+/// The AEC as a velocity-loop compensator: [`Compensator::update`] integrates the observer
+/// (27)–(30) over the last interval and returns the command (26); [`Compensator::set_mode`]
+/// sets `s` for the next command.
+impl<T: Float> Compensator<T> for AecConfig<T> {
+    type Input = VelocityInput<T>;
+    type State = AecState<T>;
+
+    fn update(&self, state: &mut AecState<T>, input: VelocityInput<T>) -> T {
+        self.sample(state, &input.setpoint, &input.measurement)
     }
 
-    /// The configuration.
-    pub fn config(&self) -> &AecConfig<T> {
-        &self.config
+    fn trigger(&self) -> Trigger<T> {
+        Trigger::Period(self.params.sample_time)
     }
 
-    /// Switches between predictor and compensator from the next sample on.
-    pub fn set_mode(&mut self, mode: Mode) {
-        self.state.mode = mode;
+    fn set_mode(&self, state: &mut AecState<T>, mode: Mode) {
+        state.mode = mode;
     }
-}
 
-impl<T: Float> VelocityController<T> for Aec<T> {
-    fn update(&mut self, setpoint: &Setpoint<T>, measurement: &Measurement<T>) -> T {
-        self.config.update(&mut self.state, setpoint, measurement)
+    fn telemetry(&self, state: &AecState<T>, sink: &mut dyn FnMut(&Signal, T)) {
+        let values = [
+            state.z1_hat,
+            state.theta_hat,
+            state.z2_hat,
+            state.v_hat,
+            state.mode.s(),
+            state.fault.flag(),
+            state.fault.count_value(),
+        ];
+        for (signal, value) in AEC_SIGNALS.iter().zip(values) {
+            sink(signal, value);
+        }
     }
 }
 
@@ -617,7 +1094,7 @@ mod tests {
             position: 0.0,
             velocity: 7.0,
         };
-        c.update(&mut s, &setpoint(0.0), &m);
+        c.update(&mut s, VelocityInput::new(setpoint(0.0), m));
         assert_eq!(s.v_hat, 7.0);
         // θ̂ is kept; φ̂ absorbs the change of coordinates.
         assert!((s.theta_hat - 0.03).abs() < 1e-15);
@@ -638,7 +1115,7 @@ mod tests {
                 position: T::zero(),
                 velocity: sp.velocity + T::of(0.1 * (3.0 * t).sin()),
             };
-            u = c.update(s, &sp, &m);
+            u = c.update(s, VelocityInput::new(sp, m));
         }
         u
     }
@@ -663,8 +1140,8 @@ mod tests {
             velocity: 1.0,
         };
         let (mut a2, mut b2) = (a, b);
-        let ua = c.update(&mut a2, &sp, &m);
-        let ub = c.update(&mut b2, &sp, &m);
+        let ua = c.update(&mut a2, VelocityInput::new(sp, m));
+        let ub = c.update(&mut b2, VelocityInput::new(sp, m));
         assert!(a2.z1_hat.abs() > 1e-6, "the estimate must be non-trivial");
         // a2 and b2 integrated the last interval with different s, so compare each
         // against its own estimate.
@@ -692,11 +1169,11 @@ mod tests {
             let sp = Setpoint { velocity: vd, acceleration: ad };
             let m0 = Measurement { position: 0.0, velocity: prev };
             let m = Measurement { position: 0.0, velocity: v };
-            let ua0 = c.update(&mut a, &sp, &m0);
-            let ub0 = c.update(&mut b, &sp, &m0);
+            let ua0 = c.update(&mut a, VelocityInput::new(sp, m0));
+            let ub0 = c.update(&mut b, VelocityInput::new(sp, m0));
             prop_assert_eq!(ua0, ub0);
-            let ua = c.update(&mut a, &sp, &m);
-            let ub = c.update(&mut b, &sp, &m);
+            let ua = c.update(&mut a, VelocityInput::new(sp, m));
+            let ub = c.update(&mut b, VelocityInput::new(sp, m));
             prop_assert_eq!(ua, ub);
         }
 
@@ -722,10 +1199,10 @@ mod tests {
 
     /// Error of the sampled observer at `t_end` against a very finely integrated
     /// continuous observer fed the exact velocity and the same held command.
-    fn observer_error<T: Float>(h: f64, t_end: f64) -> f64 {
+    fn observer_error<T: Float>(h: f64, t_end: f64, integrator: Integrator) -> f64 {
         let mut p = AecParams::<T>::paper_simulation();
         p.sample_time = T::of(h);
-        let c = AecConfig::new(p).unwrap();
+        let c = AecConfig::new(p).unwrap().with_integrator(integrator);
         let n = (t_end / h).round() as usize;
         let mut s = AecState::<T>::with_estimates(T::of(0.01), T::of(0.05), T::of(-0.1));
         for k in 0..=n {
@@ -738,7 +1215,7 @@ mod tests {
                 position: T::zero(),
                 velocity: T::of(velocity(t)),
             };
-            c.update(&mut s, &sp, &m);
+            c.update(&mut s, VelocityInput::new(sp, m));
             // Override the command with the test's held command (same value the
             // reference solution holds over [t_k, t_k+1]).
             s.last_command = T::of(held_command(k, h));
@@ -787,19 +1264,37 @@ mod tests {
         e.iter().map(|x| x * x).sum::<f64>().sqrt()
     }
 
-    /// The sampled observer converges to the continuous one at second order in `h`.
+    /// The sampled observer converges to the continuous one at second order in `h`,
+    /// with either discretisation.
     #[test]
     fn observer_discretisation_is_second_order() {
         let t_end = 0.64;
-        let errors: [f64; 3] = [4e-3, 2e-3, 1e-3].map(|h| observer_error::<f64>(h, t_end));
-        for w in errors.windows(2) {
-            let ratio = w[0] / w[1];
-            assert!(
-                (3.3..4.8).contains(&ratio),
-                "halving h should divide the error by ~4, got {ratio} ({errors:?})"
-            );
+        for integrator in [Integrator::ExponentialTrapezoid, Integrator::Rk4] {
+            let errors: [f64; 3] =
+                [4e-3, 2e-3, 1e-3].map(|h| observer_error::<f64>(h, t_end, integrator));
+            for w in errors.windows(2) {
+                let ratio = w[0] / w[1];
+                assert!(
+                    (3.3..4.8).contains(&ratio),
+                    "{integrator:?}: halving h should divide the error by ~4, got {ratio} ({errors:?})"
+                );
+            }
+            assert!(errors[2] < 1e-3, "{integrator:?}: {errors:?}");
         }
-        assert!(errors[2] < 1e-3, "{errors:?}");
+    }
+
+    /// The default discretisation is as accurate as RK4 on the whole field: at each h
+    /// its error against the continuous observer is within 5 % of RK4's (both are
+    /// dominated by the linear interpolation of the velocity), and the two agree with
+    /// each other far below that error.
+    #[test]
+    fn exponential_trapezoid_is_as_accurate_as_rk4() {
+        for h in [4e-3, 2e-3, 1e-3] {
+            let fast = observer_error::<f64>(h, 0.64, Integrator::ExponentialTrapezoid);
+            let rk4 = observer_error::<f64>(h, 0.64, Integrator::Rk4);
+            std::println!("h = {h}: exponential-trapezoid {fast:e}, RK4 {rk4:e}");
+            assert!(fast <= 1.05 * rk4, "h = {h}: {fast} vs RK4 {rk4}");
+        }
     }
 
     /// The same algorithm in `T` against f64, through the crate's generic helper.
@@ -849,14 +1344,11 @@ mod tests {
                     velocity: v,
                     acceleration: -8.0,
                 };
-                c.update(
-                    &mut s,
-                    &sp,
-                    &Measurement {
-                        position: 0.0,
-                        velocity: v + 0.02,
-                    },
-                );
+                let m = Measurement {
+                    position: 0.0,
+                    velocity: v + 0.02,
+                };
+                c.update(&mut s, VelocityInput::new(sp, m));
                 s
             })
             .collect()
@@ -960,5 +1452,138 @@ mod tests {
         assert_eq!(reversal_gap::<f64>(), 0.0);
         let gap = reversal_gap::<f32>();
         assert!(gap < 1e-3, "f32 command deviates by {gap} N m");
+    }
+    use crate::testing::robust_aec as robust;
+
+    /// Closed loop on the rigid plant from converged estimates (θ̂ = ω², ẑ1 = d(0)),
+    /// with the faults of `faults` from sample `first` on.
+    fn recovery<T: Float>(
+        c: &AecConfig<T>,
+        first: usize,
+        faults: &[crate::testing::Corruption],
+    ) -> crate::testing::Recovery {
+        use crate::testing::{RigidPlant, corrupt_velocity, fault_recovery};
+        let mut s = AecState::with_estimates(T::of(0.04), T::of(0.1), T::zero());
+        s.mode = Mode::Compensator;
+        fault_recovery(
+            c,
+            s,
+            RigidPlant::new(),
+            |p, k| p.input(k),
+            corrupt_velocity,
+            |p, u| p.advance(u),
+            6000,
+            first,
+            faults,
+        )
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(16))]
+        /// Any input at all, in bursts of up to 80 samples, f32 and f64, with the default
+        /// (unbounded) configuration and the robust one: every command is finite.
+        #[test]
+        fn every_command_is_finite_whatever_the_input(
+            (first, faults) in crate::testing::burst(500..1500, 80, crate::testing::anything()),
+        ) {
+            for r in [
+                recovery(&config::<f64>(), first, &faults),
+                recovery(&config::<f32>(), first, &faults),
+                recovery(&robust::<f64>(), first, &faults),
+                recovery(&robust::<f32>(), first, &faults),
+            ] {
+                prop_assert!(r.finite, "a command was not finite");
+            }
+        }
+
+        /// Bursts of up to 20 samples of the faults the check can tell (NaN, ±∞, ±1e30,
+        /// glitches of 6–10⁴ rad/s, a sensor pinned beyond ±100 rad/s) mixed with the
+        /// errors it cannot (a stale dropout, glitches below 0.25 rad/s), f32 and f64:
+        /// within 0.5 s of the end of the faults the command is back within 1 % of the
+        /// fault-free run's (the metric of `testing::fault_recovery`).
+        #[test]
+        fn recovers_from_any_fault_burst(
+            (first, faults) in crate::testing::burst(
+                2000..3000, 20, crate::testing::recoverable(6.3, 100.0, 0.25)),
+        ) {
+            for (name, r) in [
+                ("f64", recovery(&robust::<f64>(), first, &faults)),
+                ("f32", recovery(&robust::<f32>(), first, &faults)),
+            ] {
+                prop_assert!(r.finite, "{name}: a command was not finite");
+                prop_assert!(r.recovery <= 500, "{name}: recovered after {} samples", r.recovery);
+            }
+        }
+    }
+
+    /// The faults of issue 11, sample by sample: without a range, a +200 rad/s glitch
+    /// leaves θ̂ far from ω² (here 0.009 for 0.04, in the issue's run 72.6) and a +10⁴
+    /// one sends it to an absurd value (before: NaN); one NaN used to make every later
+    /// command NaN, the defaults refuse it; with the plausibility check every glitch is
+    /// refused, and the projection alone keeps θ̂ in its interval.
+    #[test]
+    fn one_bad_sample_no_longer_poisons_the_compensator() {
+        use crate::testing::Corruption::{Glitch, Nan};
+        let theta_after = |c: &AecConfig<f64>, fault| {
+            let mut s = AecState::with_estimates(0.04, 0.1, 0.0);
+            s.mode = Mode::Compensator;
+            let mut p = crate::testing::RigidPlant::new();
+            let mut u_last = 0.0;
+            for k in 0..4000 {
+                let mut input = p.input::<f64>(k);
+                if k == 1000 {
+                    input.measurement.velocity =
+                        crate::testing::Corruption::apply(fault, input.measurement.velocity, 0.0);
+                }
+                u_last = c.update(&mut s, input);
+                p.advance(u_last);
+            }
+            (s.theta_hat, u_last, s.fault.count)
+        };
+        let unprotected = config::<f64>();
+        let (theta, _, _) = theta_after(&unprotected, Glitch(200.0));
+        assert!(
+            (theta - 0.04).abs() > 0.02,
+            "θ̂ = {theta} after +200 rad/s, unprotected"
+        );
+        // Finite but absurd: the defaults refuse only non-finite values.
+        let (theta, u, _) = theta_after(&unprotected, Glitch(1e4));
+        assert!(theta.abs() > 1e6 && u.is_finite(), "θ̂ = {theta}");
+        // The default refuses the NaN and recovers.
+        let (theta, u, faults) = theta_after(&unprotected, Nan);
+        assert!(
+            u.is_finite() && (theta - 0.04).abs() < 0.01 && faults == 1,
+            "{theta} {u}"
+        );
+        for glitch in [200.0, 1e4, -1e30] {
+            let (theta, u, faults) = theta_after(&robust(), Glitch(glitch));
+            assert_eq!(faults, 1, "the glitch {glitch} is refused");
+            assert!(
+                u.is_finite() && (theta - 0.04).abs() < 0.01,
+                "{glitch}: θ̂ = {theta}"
+            );
+        }
+        // The projection alone bounds θ̂ when the glitch is accepted.
+        let projected = config::<f64>().with_theta_range(0.0, 1.0).unwrap();
+        let (theta, u, _) = theta_after(&projected, Glitch(200.0));
+        assert!(u.is_finite() && (0.0..=1.0).contains(&theta), "{theta}");
+    }
+
+    #[test]
+    fn refuses_a_bad_projection_interval_and_lead() {
+        let c = config::<f64>();
+        assert_eq!(
+            c.with_theta_range(1.0, 0.0).unwrap_err().field(),
+            "theta_range"
+        );
+        assert_eq!(
+            c.with_theta_range(f64::NAN, 1.0).unwrap_err().field(),
+            "theta_range"
+        );
+        assert_eq!(
+            c.with_command_lead(-1e-3).unwrap_err().field(),
+            "command_lead"
+        );
+        assert!(c.with_theta_range(f64::NEG_INFINITY, 0.5).is_ok());
     }
 }

@@ -63,7 +63,7 @@
 //! The bristle state relaxes at the rate `a(v) = σ0 |v| / g(v)`: with Table I, 27 000 1/s
 //! at 40 rad/s. An explicit step of `h = 1 ms` is far outside any explicit method's
 //! stability region (forward Euler needs `h < 2/a = 73 µs` there). The feedforward
-//! ([`FrictionFeedforwardConfig::update`]) therefore advances `η̂` over each sample
+//! ([`FrictionFeedforwardConfig`]'s [`Compensator::update`]) therefore advances `η̂` over each sample
 //! interval by the **exact solution of (44) for a velocity held constant** at the
 //! interval's midpoint value `v_m = (v_{k−1} + v_k)/2` ([`LuGre::step`]):
 //!
@@ -98,8 +98,10 @@
 //! command *without* `F̂` (see [`crate::aec`]): add `F̂` outside the compensator,
 //! as [`FrictionCompensated`] does.
 
+use crate::compensator::{Compensator, Signal, Split, Trigger, VelocityInput};
+use crate::fault::{FaultKind, FaultState, Plausibility, all_finite, fault_signals};
 use crate::validate::{non_negative, positive};
-use crate::{ConfigError, Float, Measurement, Setpoint, VelocityController};
+use crate::{ConfigError, Float, Mode};
 
 /// The Stribeck effect: the friction level `g(v)` falls from `F_S` at rest to `F_C`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -271,6 +273,7 @@ pub struct FrictionFeedforwardParams<T> {
 pub struct FrictionFeedforwardConfig<T> {
     model: LuGre<T>,
     sample_time: T,
+    plausibility: Plausibility<T>,
 }
 
 /// The feedforward's memory, public for telemetry.
@@ -285,6 +288,8 @@ pub struct FrictionFeedforwardState<T> {
     /// False until the first sample: the first call starts `η̂` in steady state at
     /// `v_d(0)` (see the module docs).
     pub primed: bool,
+    /// Refused reference samples (see [`crate::fault`]).
+    pub fault: FaultState<T>,
 }
 
 impl<T: Float> FrictionFeedforwardState<T> {
@@ -301,6 +306,7 @@ impl<T: Float> FrictionFeedforwardState<T> {
             force: T::zero(),
             last_velocity: velocity,
             primed: true,
+            fault: FaultState::new(),
         }
     }
 }
@@ -310,7 +316,25 @@ impl<T: Float> FrictionFeedforwardConfig<T> {
     pub fn new(params: FrictionFeedforwardParams<T>) -> Result<Self, ConfigError> {
         let model = LuGre::new(params.model)?;
         let sample_time = positive("sample_time", params.sample_time)?;
-        Ok(Self { model, sample_time })
+        Ok(Self {
+            model,
+            sample_time,
+            plausibility: Plausibility::finite_only(),
+        })
+    }
+
+    /// This configuration with the reference velocity checked by `plausibility` (see
+    /// [`crate::fault`]); by default only a non-finite reference is refused.
+    pub fn with_plausibility(self, plausibility: Plausibility<T>) -> Self {
+        Self {
+            plausibility,
+            ..self
+        }
+    }
+
+    /// The plausibility check of the reference velocity.
+    pub fn plausibility(&self) -> &Plausibility<T> {
+        &self.plausibility
     }
 
     /// The friction model.
@@ -324,77 +348,173 @@ impl<T: Float> FrictionFeedforwardConfig<T> {
     }
 
     /// Advances `η̂` from the last sample to this one and returns `F̂` (N m) for the
-    /// reference velocity `v_d` (rad/s) of this sample.
-    pub fn update(&self, state: &mut FrictionFeedforwardState<T>, reference_velocity: T) -> T {
+    /// reference velocity `v_d` (rad/s) of this sample. A refused reference (not finite,
+    /// or implausible) or a non-finite result holds the last `F̂` and leaves `η̂` alone.
+    fn predict(&self, state: &mut FrictionFeedforwardState<T>, reference_velocity: T) -> T {
         let vd = reference_velocity;
+        let h = self.sample_time;
+        if let Some(kind) = self.plausibility.check(&state.fault, vd, h) {
+            state.fault.reject(kind, h);
+            return state.force;
+        }
         let m = &self.model;
-        if state.primed {
+        let eta_hat = if state.primed {
             let mid = (state.last_velocity + vd) * T::of(0.5);
-            state.eta_hat = m.step(state.eta_hat, mid, self.sample_time);
+            m.step(state.eta_hat, mid, h)
         } else {
-            state.eta_hat = m.steady_state_eta(vd);
-            state.primed = true;
+            m.steady_state_eta(vd)
+        };
+        let force = m.force(eta_hat, vd);
+        if !all_finite([eta_hat, force]) {
+            state.fault.reject(FaultKind::Result, h);
+            return state.force;
         }
+        state.eta_hat = eta_hat;
+        state.primed = true;
         state.last_velocity = vd;
-        state.force = m.force(state.eta_hat, vd);
-        state.force
+        state.force = force;
+        state.fault.accept(vd);
+        force
     }
 }
 
-/// A [`FrictionFeedforwardConfig`] with its state: `F̂` as one object. As a
-/// [`VelocityController`] it reads only the setpoint's velocity.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct FrictionFeedforward<T> {
-    config: FrictionFeedforwardConfig<T>,
-    /// The prediction's memory.
-    pub state: FrictionFeedforwardState<T>,
-}
+/// The feedforward's telemetry, in the order [`Compensator::telemetry`] reports it.
+pub const FRICTION_FEEDFORWARD_SIGNALS: [Signal; 3] = [
+    Signal::new("friction_feedforward", "N m", "friction feedforward F̂"),
+    FEEDFORWARD_FAULT_SIGNALS[0],
+    FEEDFORWARD_FAULT_SIGNALS[1],
+];
 
-impl<T: Float> FrictionFeedforward<T> {
-    /// Pairs a configuration with a state that starts in steady sliding.
-    pub fn new(config: FrictionFeedforwardConfig<T>) -> Self {
-        Self {
-            config,
-            state: FrictionFeedforwardState::new(),
+/// The feedforward's fault record, named apart from the compensator it is added to.
+pub const FEEDFORWARD_FAULT_SIGNALS: [Signal; 2] =
+    fault_signals("feedforward_fault", "feedforward_faults");
+
+/// A [`FrictionFeedforwardConfig`] with its state: `F̂` as one object.
+pub type FrictionFeedforward<T> = Split<FrictionFeedforwardConfig<T>, FrictionFeedforwardState<T>>;
+
+/// `F̂` as a velocity-loop compensator: it reads only the setpoint's velocity `v_d`
+/// (eq. (44) is driven by the reference, not the measurement) and returns `F̂`, sampled
+/// every `sample_time`.
+impl<T: Float> Compensator<T> for FrictionFeedforwardConfig<T> {
+    type Input = VelocityInput<T>;
+    type State = FrictionFeedforwardState<T>;
+
+    fn update(&self, state: &mut FrictionFeedforwardState<T>, input: VelocityInput<T>) -> T {
+        self.predict(state, input.setpoint.velocity)
+    }
+
+    fn trigger(&self) -> Trigger<T> {
+        Trigger::Period(self.sample_time)
+    }
+
+    fn telemetry(&self, state: &FrictionFeedforwardState<T>, sink: &mut dyn FnMut(&Signal, T)) {
+        let values = [state.force, state.fault.flag(), state.fault.count_value()];
+        for (signal, value) in FRICTION_FEEDFORWARD_SIGNALS.iter().zip(values) {
+            sink(signal, value);
         }
-    }
-
-    /// The configuration.
-    pub fn config(&self) -> &FrictionFeedforwardConfig<T> {
-        &self.config
-    }
-}
-
-impl<T: Float> VelocityController<T> for FrictionFeedforward<T> {
-    fn update(&mut self, setpoint: &Setpoint<T>, _measurement: &Measurement<T>) -> T {
-        self.config.update(&mut self.state, setpoint.velocity)
     }
 }
 
 /// A velocity compensator with the friction feedforward added to its command,
-/// `u = u_inner + F̂` (42).
+/// `u = u_inner + F̂` (42): the configuration of the inner compensator and that of the
+/// feedforward. Build it with [`FrictionCompensated::new`].
 ///
 /// The inner compensator computes (and, for the AEC, integrates into its observer) its
 /// own command only; `F̂` is added afterwards, which is what the AEC's observer needs.
+/// Its telemetry is the inner compensator's signals followed by `friction_feedforward`;
+/// [`Compensator::set_mode`] reaches the inner compensator.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FrictionCompensated<C, T> {
-    /// The compensator (its state stays readable).
-    pub inner: C,
-    /// The feedforward.
-    pub feedforward: FrictionFeedforward<T>,
+    inner: C,
+    feedforward: FrictionFeedforwardConfig<T>,
 }
 
-impl<T: Float, C: VelocityController<T>> VelocityController<T> for FrictionCompensated<C, T> {
-    fn update(&mut self, setpoint: &Setpoint<T>, measurement: &Measurement<T>) -> T {
-        let u = self.inner.update(setpoint, measurement);
-        u + self.feedforward.update(setpoint, measurement)
+/// The state of a [`FrictionCompensated`]: the inner compensator's and the feedforward's.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct FrictionCompensatedState<S, T> {
+    /// The inner compensator's state.
+    pub inner: S,
+    /// The feedforward's state.
+    pub feedforward: FrictionFeedforwardState<T>,
+}
+
+impl<S, T: Float> FrictionCompensatedState<S, T> {
+    /// The inner compensator's state `inner`, with a feedforward that starts in steady
+    /// sliding at the first reference velocity.
+    pub fn new(inner: S) -> Self {
+        Self {
+            inner,
+            feedforward: FrictionFeedforwardState::new(),
+        }
+    }
+}
+
+impl<T: Float, C: Compensator<T, Input = VelocityInput<T>>> FrictionCompensated<C, T> {
+    /// Adds `feedforward` to `inner`. Both must be sampled together: `inner` must be
+    /// triggered every [`FrictionFeedforwardConfig::sample_time`] (else a [`ConfigError`]
+    /// on `sample_time`), since the feedforward integrates (44) over that period.
+    pub fn new(inner: C, feedforward: FrictionFeedforwardConfig<T>) -> Result<Self, ConfigError> {
+        match inner.trigger() {
+            Trigger::Period(h) if h == feedforward.sample_time() => Ok(Self { inner, feedforward }),
+            _ => Err(ConfigError::OutOfRange {
+                field: "sample_time",
+                reason: "the friction feedforward must be sampled at the period of the compensator it is added to",
+            }),
+        }
+    }
+
+    /// The inner compensator.
+    pub fn inner(&self) -> &C {
+        &self.inner
+    }
+
+    /// The feedforward.
+    pub fn feedforward(&self) -> &FrictionFeedforwardConfig<T> {
+        &self.feedforward
+    }
+}
+
+impl<T: Float, C: Compensator<T, Input = VelocityInput<T>>> Compensator<T>
+    for FrictionCompensated<C, T>
+{
+    type Input = VelocityInput<T>;
+    type State = FrictionCompensatedState<C::State, T>;
+
+    fn update(&self, state: &mut Self::State, input: VelocityInput<T>) -> T {
+        let u = self.inner.update(&mut state.inner, input);
+        u + self.feedforward.update(&mut state.feedforward, input)
+    }
+
+    fn trigger(&self) -> Trigger<T> {
+        self.inner.trigger()
+    }
+
+    fn set_mode(&self, state: &mut Self::State, mode: Mode) {
+        self.inner.set_mode(&mut state.inner, mode);
+    }
+
+    fn telemetry(&self, state: &Self::State, sink: &mut dyn FnMut(&Signal, T)) {
+        self.inner.telemetry(&state.inner, sink);
+        self.feedforward.telemetry(&state.feedforward, sink);
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::{Measurement, Setpoint};
     use proptest::prelude::*;
+
+    /// A sample with the reference velocity `vd`: all the feedforward reads.
+    fn at<T: Float>(vd: T) -> VelocityInput<T> {
+        VelocityInput::new(
+            Setpoint {
+                velocity: vd,
+                acceleration: T::zero(),
+            },
+            Measurement::default(),
+        )
+    }
 
     fn model<T: Float>() -> LuGre<T> {
         LuGre::new(LuGreParams::table_i()).unwrap()
@@ -674,7 +794,7 @@ mod tests {
         // Started in steady state: F̂ = F_C + σ2 v_d from the first sample.
         let mut s = FrictionFeedforwardState::new();
         for _ in 0..5 {
-            let f = c.update(&mut s, 30.0);
+            let f = c.update(&mut s, at(30.0));
             assert!((f - 0.71).abs() < 1e-12, "{f}");
         }
         // Eq. (44) as printed, η̂(0) = 0 at 40 rad/s, would command σ0·0 + (σ1 + σ2)·40
@@ -682,14 +802,14 @@ mod tests {
         // state.
         assert!((c.model().force(0.0, 40.0) - 0.611 * 40.0).abs() < 1e-12);
         let mut s = FrictionFeedforwardState::with_eta(0.0, 40.0);
-        let f1 = c.update(&mut s, 40.0);
+        let f1 = c.update(&mut s, at(40.0));
         assert!((f1 - (0.38 + 0.44)).abs() < 1e-9, "{f1}");
         // Reverse: the sign follows v_d.
         let mut s = FrictionFeedforwardState::new();
-        assert!((c.update(&mut s, -10.0) + 0.49).abs() < 1e-12);
+        assert!((c.update(&mut s, at(-10.0)) + 0.49).abs() < 1e-12);
         // At rest from rest: no friction predicted.
         let mut s = FrictionFeedforwardState::new();
-        assert_eq!(c.update(&mut s, 0.0), 0.0);
+        assert_eq!(c.update(&mut s, at(0.0)), 0.0);
     }
 
     /// Error of the sampled feedforward against the continuous (44) driven by the same
@@ -708,7 +828,7 @@ mod tests {
         let mut s = FrictionFeedforwardState::with_eta(0.0, vd(0.0));
         let mut f = 0.0;
         for k in 1..=n {
-            f = c.update(&mut s, vd(k as f64 * h));
+            f = c.update(&mut s, at(vd(k as f64 * h)));
         }
         let m = LuGre::new(model).unwrap();
         let (eta, _, _) = integrate(&m, 0.0, vd, t1, 200_000);
@@ -731,8 +851,8 @@ mod tests {
             (vd, 24.0 * (0.8 * t).cos(), vd)
         };
         crate::testing::precision_gap(
-            FrictionFeedforward::new(feedforward::<f64>(true)),
-            FrictionFeedforward::new(feedforward::<T>(true)),
+            FrictionFeedforward::new(feedforward::<f64>(true), FrictionFeedforwardState::new()),
+            FrictionFeedforward::new(feedforward::<T>(true), FrictionFeedforwardState::new()),
             8000,
             input,
         )
@@ -751,16 +871,12 @@ mod tests {
     #[test]
     fn composition_adds_the_feedforward_outside_the_compensator() {
         use crate::aec::{Aec, AecConfig, AecParams, AecState};
-        let aec = Aec::new(
-            AecConfig::new(AecParams::<f64>::paper_simulation()).unwrap(),
-            AecState::new(0.0),
-        );
-        let mut alone = aec;
-        let mut composed = FrictionCompensated {
-            inner: aec,
-            feedforward: FrictionFeedforward::new(feedforward::<f64>(false)),
-        };
-        let mut ff = FrictionFeedforward::new(feedforward::<f64>(false));
+        let config = AecConfig::new(AecParams::<f64>::paper_simulation()).unwrap();
+        let mut alone = Aec::new(config, AecState::new(0.0));
+        let composed = FrictionCompensated::new(config, feedforward::<f64>(false)).unwrap();
+        let mut state = FrictionCompensatedState::new(AecState::new(0.0));
+        let mut ff =
+            FrictionFeedforward::new(feedforward::<f64>(false), FrictionFeedforwardState::new());
         for k in 0..3000 {
             let t = k as f64 * 1e-3;
             let sp = Setpoint {
@@ -771,12 +887,138 @@ mod tests {
                 position: 30.0 * t,
                 velocity: sp.velocity + 0.2 * (6.0 * t).cos(),
             };
-            let u_alone = alone.update(&sp, &m);
-            let f = ff.update(&sp, &m);
-            let u = composed.update(&sp, &m);
+            let input = VelocityInput::new(sp, m);
+            let u_alone = alone.update(input);
+            let f = ff.update(input);
+            let u = composed.update(&mut state, input);
             assert_eq!(u, u_alone + f);
-            assert_eq!(composed.inner.state, alone.state);
+            assert_eq!(state.inner, alone.state);
         }
-        assert!(composed.inner.state.z1_hat.abs() > 1e-4);
+        assert!(state.inner.z1_hat.abs() > 1e-4);
+    }
+
+    /// The composition's mode reaches the inner compensator, and its telemetry is the
+    /// inner compensator's signals followed by `friction_feedforward` with the value F̂
+    /// and the feedforward's own fault record.
+    #[test]
+    fn composition_forwards_the_mode_and_appends_its_telemetry() {
+        use crate::aec::{AEC_SIGNALS, AecConfig, AecParams, AecState};
+        let config = AecConfig::new(AecParams::<f64>::paper_simulation()).unwrap();
+        let composed = FrictionCompensated::new(config, feedforward::<f64>(false)).unwrap();
+        let mut state = FrictionCompensatedState::new(AecState::new(0.0));
+        composed.set_mode(&mut state, Mode::Compensator);
+        assert_eq!(state.inner.mode, Mode::Compensator);
+        let u = composed.update(&mut state, at(30.0));
+        let mut names = std::vec::Vec::new();
+        let mut values = std::vec::Vec::new();
+        composed.telemetry(&state, &mut |s, v| {
+            names.push(s.name);
+            values.push(v);
+        });
+        let mut expected: std::vec::Vec<&str> = AEC_SIGNALS.iter().map(|s| s.name).collect();
+        expected.extend([
+            "friction_feedforward",
+            "feedforward_fault",
+            "feedforward_faults",
+        ]);
+        assert_eq!(names, expected);
+        assert_eq!(values[values.len() - 3], state.feedforward.force);
+        assert!((state.feedforward.force - 0.71).abs() < 1e-12);
+        assert!(u.is_finite());
+    }
+
+    /// The feedforward must run at the inner compensator's period.
+    #[test]
+    fn composition_refuses_a_feedforward_sampled_at_another_period() {
+        use crate::aec::{AecConfig, AecParams};
+        let mut p = AecParams::<f64>::paper_simulation();
+        p.sample_time = 2e-3;
+        let config = AecConfig::new(p).unwrap();
+        let e = FrictionCompensated::new(config, feedforward::<f64>(false)).unwrap_err();
+        assert_eq!(e.field(), "sample_time");
+    }
+
+    /// The feedforward alone (it reads only the reference) and added to the robust AEC:
+    /// with any corruption of the reference or of the measured velocity, every command is
+    /// finite, and the composition recovers from the faults its parts can tell.
+    fn composed_recovery<T: Float>(
+        first: usize,
+        faults: &[crate::testing::Corruption],
+        corrupt_reference: bool,
+    ) -> crate::testing::Recovery {
+        use crate::aec::AecState;
+        use crate::testing::{RigidPlant, corrupt_velocity, fault_recovery, robust_aec};
+        let c = FrictionCompensated::new(robust_aec::<T>(), feedforward::<T>(false)).unwrap();
+        let mut inner = AecState::with_estimates(T::of(0.04), T::of(0.1), T::zero());
+        inner.mode = Mode::Compensator;
+        fault_recovery(
+            &c,
+            FrictionCompensatedState::new(inner),
+            RigidPlant::new(),
+            |p, k| p.input(k),
+            |input: VelocityInput<T>, c, before: VelocityInput<T>| {
+                if corrupt_reference {
+                    let mut out = input;
+                    out.setpoint.velocity = T::of(c.apply(
+                        input.setpoint.velocity.as_f64(),
+                        before.setpoint.velocity.as_f64(),
+                    ));
+                    out
+                } else {
+                    corrupt_velocity(input, c, before)
+                }
+            },
+            // The plant's friction: the steady sliding friction F̂ predicts (Coulomb and
+            // viscous, Table I), so that the feedforward cancels it.
+            |p, u| {
+                let friction = 0.38 * p.v.signum() + 0.011 * p.v;
+                p.advance(T::of(u.as_f64() - friction))
+            },
+            3000,
+            first,
+            faults,
+        )
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(12))]
+        #[test]
+        fn composition_commands_are_always_finite(
+            (first, faults) in crate::testing::burst(500..1500, 80, crate::testing::anything()),
+            reference in any::<bool>(),
+        ) {
+            prop_assert!(composed_recovery::<f64>(first, &faults, reference).finite);
+            prop_assert!(composed_recovery::<f32>(first, &faults, reference).finite);
+        }
+
+        #[test]
+        fn composition_recovers_from_refused_measurements(
+            (first, faults) in crate::testing::burst(
+                1500..2000, 20, crate::testing::recoverable(6.3, 100.0, 0.25)),
+        ) {
+            for r in [
+                composed_recovery::<f64>(first, &faults, false),
+                composed_recovery::<f32>(first, &faults, false),
+            ] {
+                prop_assert!(r.finite && r.recovery <= 500, "{r:?}");
+            }
+        }
+    }
+
+    /// A non-finite reference is refused: `F̂` and `η̂` are held, and the feedforward
+    /// resumes at the next finite reference.
+    #[test]
+    fn a_non_finite_reference_holds_the_feedforward() {
+        let c = feedforward::<f64>(true);
+        let mut s = FrictionFeedforwardState::new();
+        let f1 = c.update(&mut s, at(10.0));
+        let eta = s.eta_hat;
+        for bad in [f64::NAN, f64::INFINITY] {
+            assert_eq!(c.update(&mut s, at(bad)), f1);
+            assert_eq!(s.eta_hat, eta);
+        }
+        assert_eq!(s.fault.count, 2);
+        assert!(c.update(&mut s, at(10.0)).is_finite());
+        assert!(!s.fault.active);
     }
 }

@@ -29,14 +29,27 @@
 //! command back. So the integrator holds at the value it had when the limit was reached
 //! and the regulator leaves saturation as soon as the error changes sign.
 //!
+//! ## Bad measurements
+//!
+//! A measured velocity that is not finite, or implausible by the configured
+//! [`Plausibility`] ([`PiConfig::with_plausibility`]; by default only NaN and ±∞ are
+//! refused), is refused for that sample ([`crate::fault`]): the last command is held,
+//! the integrator untouched, [`PiState::fault`] counts it. A non-finite setpoint or a
+//! result that would not be finite (an integrator overflowing) is refused the same way.
+//! Before this, a NaN error made `max(−limit)` return the full negative limit for good
+//! (`f64::max` ignores NaN) and, without a limit, one infinite sample made every later
+//! command infinite.
+//!
 //! ## Stable range
 //!
 //! On the rigid plant `J dv/dt = u` with a zero-order hold, the P loop's discrete pole is
 //! `1 − k_P h / J`: it needs `k_P h / J < 2` (and `< 1` for no ringing). The paper's
 //! `k_P = 50 J`, `h = 1` ms gives 0.05.
 
+use crate::compensator::{Compensator, Signal, Split, Trigger, VelocityInput};
+use crate::fault::{FAULT_SIGNALS, FaultKind, FaultState, Plausibility, all_finite};
 use crate::validate::{non_negative, positive};
-use crate::{ConfigError, Float, Measurement, Setpoint, VelocityController};
+use crate::{ConfigError, Float};
 
 /// Parameters of a [`PiConfig`], in SI units.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -57,6 +70,7 @@ pub struct PiParams<T> {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PiConfig<T> {
     params: PiParams<T>,
+    plausibility: Plausibility<T>,
 }
 
 /// The regulator's memory.
@@ -66,7 +80,19 @@ pub struct PiState<T> {
     pub integral: T,
     /// Whether the last command was clamped.
     pub saturated: bool,
+    /// The last command returned, held when a sample is refused.
+    pub last_command: T,
+    /// Refused samples (see [`crate::fault`]).
+    pub fault: FaultState<T>,
 }
+
+/// The PI's telemetry, in the order [`Compensator::telemetry`] reports it.
+pub const PI_SIGNALS: [Signal; 4] = [
+    Signal::new("integral", "N m", "integral term"),
+    Signal::new("saturated", "-", "output clamped"),
+    FAULT_SIGNALS[0],
+    FAULT_SIGNALS[1],
+];
 
 impl<T: Float> PiConfig<T> {
     /// Validates the parameters: `kp` and `sample_time` positive, `ki` and `inertia` not
@@ -87,7 +113,10 @@ impl<T: Float> PiConfig<T> {
                 field: "output_limit",
             });
         }
-        Ok(Self { params })
+        Ok(Self {
+            params,
+            plausibility: Plausibility::finite_only(),
+        })
     }
 
     /// The validated parameters.
@@ -95,63 +124,90 @@ impl<T: Float> PiConfig<T> {
         &self.params
     }
 
-    /// Processes one sample and returns the command.
-    pub fn update(
-        &self,
-        state: &mut PiState<T>,
-        setpoint: &Setpoint<T>,
-        measurement: &Measurement<T>,
-    ) -> T {
-        let p = &self.params;
-        let e = setpoint.velocity - measurement.velocity;
-        let base = p.inertia * setpoint.acceleration + p.kp * e;
-        let candidate = state.integral + p.ki * p.sample_time * e;
-        let unclamped = base + candidate;
-        let limit = p.output_limit;
-        let winds_up =
-            (unclamped > limit && e > T::zero()) || (unclamped < -limit && e < T::zero());
-        if !winds_up {
-            state.integral = candidate;
+    /// This configuration with the measured velocity checked by `plausibility` (range in
+    /// rad/s, rate in rad/s²; see [`crate::fault`]).
+    pub fn with_plausibility(self, plausibility: Plausibility<T>) -> Self {
+        Self {
+            plausibility,
+            ..self
         }
-        let raw = base + state.integral;
-        let u = raw.max(-limit).min(limit);
-        state.saturated = u != raw;
-        u
+    }
+
+    /// The plausibility check of the measured velocity.
+    pub fn plausibility(&self) -> &Plausibility<T> {
+        &self.plausibility
     }
 }
 
 /// A [`PiConfig`] with its [`PiState`].
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Pi<T> {
-    config: PiConfig<T>,
-    /// The integrator, readable at every sample.
-    pub state: PiState<T>,
-}
+pub type Pi<T> = Split<PiConfig<T>, PiState<T>>;
 
-impl<T: Float> Pi<T> {
-    /// Pairs a configuration with a zero integrator.
-    pub fn new(config: PiConfig<T>) -> Self {
-        Self {
-            config,
-            state: PiState::default(),
+/// The PI as a velocity-loop compensator, sampled every `sample_time`; it has no
+/// predictor mode ([`Compensator::set_mode`] does nothing).
+impl<T: Float> Compensator<T> for PiConfig<T> {
+    type Input = VelocityInput<T>;
+    type State = PiState<T>;
+
+    fn update(&self, state: &mut PiState<T>, input: VelocityInput<T>) -> T {
+        let VelocityInput {
+            setpoint,
+            measurement,
+        } = input;
+        let p = &self.params;
+        let h = p.sample_time;
+        let v = measurement.velocity;
+        let refused = if !all_finite([setpoint.velocity, setpoint.acceleration]) {
+            Some(FaultKind::NotFinite)
+        } else {
+            self.plausibility.check(&state.fault, v, h)
+        };
+        if let Some(kind) = refused {
+            state.fault.reject(kind, h);
+            return state.last_command;
         }
+        let e = setpoint.velocity - v;
+        let base = p.inertia * setpoint.acceleration + p.kp * e;
+        let candidate = state.integral + p.ki * h * e;
+        let unclamped = base + candidate;
+        let limit = p.output_limit;
+        let winds_up =
+            (unclamped > limit && e > T::zero()) || (unclamped < -limit && e < T::zero());
+        let integral = if winds_up { state.integral } else { candidate };
+        let raw = base + integral;
+        let u = raw.max(-limit).min(limit);
+        if !all_finite([integral, u]) {
+            state.fault.reject(FaultKind::Result, h);
+            return state.last_command;
+        }
+        state.integral = integral;
+        state.saturated = u != raw;
+        state.last_command = u;
+        state.fault.accept(v);
+        u
     }
 
-    /// The configuration.
-    pub fn config(&self) -> &PiConfig<T> {
-        &self.config
+    fn trigger(&self) -> Trigger<T> {
+        Trigger::Period(self.params.sample_time)
     }
-}
 
-impl<T: Float> VelocityController<T> for Pi<T> {
-    fn update(&mut self, setpoint: &Setpoint<T>, measurement: &Measurement<T>) -> T {
-        self.config.update(&mut self.state, setpoint, measurement)
+    fn telemetry(&self, state: &PiState<T>, sink: &mut dyn FnMut(&Signal, T)) {
+        let saturated = if state.saturated { T::one() } else { T::zero() };
+        let values = [
+            state.integral,
+            saturated,
+            state.fault.flag(),
+            state.fault.count_value(),
+        ];
+        for (signal, value) in PI_SIGNALS.iter().zip(values) {
+            sink(signal, value);
+        }
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::{Measurement, Setpoint};
     use proptest::prelude::*;
 
     fn params<T: Float>() -> PiParams<T> {
@@ -201,7 +257,7 @@ mod tests {
             acceleration: 0.0,
         };
         for k in 1..=100 {
-            let u = c.update(&mut s, &sp, &at(0.5));
+            let u = c.update(&mut s, VelocityInput::new(sp, at(0.5)));
             let expected_i = p.ki * p.sample_time * 0.5 * k as f64;
             assert!((s.integral - expected_i).abs() < 1e-15);
             assert!((u - (p.kp * 0.5 + expected_i)).abs() < 1e-15);
@@ -218,7 +274,7 @@ mod tests {
             velocity: 3.0,
             acceleration: 10.0,
         };
-        let u = c.update(&mut s, &sp, &at(1.0));
+        let u = c.update(&mut s, VelocityInput::new(sp, at(1.0)));
         assert_eq!(u, p.inertia * 10.0 + p.kp * 2.0);
         assert_eq!(s.integral, 0.0);
     }
@@ -237,7 +293,7 @@ mod tests {
         };
         // A large error for 1 s: the command saturates.
         for _ in 0..1000 {
-            let u = c.update(&mut s, &sp, &at(0.0));
+            let u = c.update(&mut s, VelocityInput::new(sp, at(0.0)));
             assert!(u <= 0.2);
         }
         assert!(s.saturated);
@@ -245,7 +301,7 @@ mod tests {
         // so it never integrated at all).
         assert_eq!(s.integral, 0.0);
         // A small negative error: out of saturation on the first sample.
-        let u = c.update(&mut s, &sp, &at(10.1));
+        let u = c.update(&mut s, VelocityInput::new(sp, at(10.1)));
         assert!(!s.saturated && u < 0.0, "u = {u}");
     }
 
@@ -263,7 +319,7 @@ mod tests {
         let (j, h, d) = (0.0022, 1e-3, -0.3);
         let mut v = 10.0;
         for _ in 0..20_000 {
-            let u = c.update(&mut s, &sp, &at(v));
+            let u = c.update(&mut s, VelocityInput::new(sp, at(v)));
             v += h / j * (u + d);
         }
         assert!((v - 10.0).abs() < 1e-9, "v = {v}");
@@ -271,8 +327,8 @@ mod tests {
     }
 
     fn f32_gap<T: Float>() -> f64 {
-        let a = Pi::new(PiConfig::new(params::<f64>()).unwrap());
-        let b = Pi::new(PiConfig::new(params::<T>()).unwrap());
+        let a = Pi::new(PiConfig::new(params::<f64>()).unwrap(), PiState::default());
+        let b = Pi::new(PiConfig::new(params::<T>()).unwrap(), PiState::default());
         crate::testing::precision_gap(a, b, 3000, |t| {
             (
                 20.0 * t.cos(),
@@ -300,9 +356,98 @@ mod tests {
             let c = PiConfig::new(p).unwrap();
             let mut s = PiState::default();
             for e in errors {
-                let u = c.update(&mut s, &Setpoint { velocity: e, acceleration: 0.0 }, &at(0.0));
+                let u = c.update(&mut s, VelocityInput::new(Setpoint { velocity: e, acceleration: 0.0 }, at(0.0)));
                 prop_assert!(u.abs() <= limit);
             }
+        }
+    }
+
+    fn limited<T: Float>(limit: f64, checked: bool) -> PiConfig<T> {
+        let mut p = params::<T>();
+        p.output_limit = T::of(limit);
+        let c = PiConfig::new(p).unwrap();
+        if checked {
+            c.with_plausibility(crate::testing::robust_speed_check())
+        } else {
+            c
+        }
+    }
+
+    fn recovery<T: Float>(
+        c: &PiConfig<T>,
+        first: usize,
+        faults: &[crate::testing::Corruption],
+    ) -> crate::testing::Recovery {
+        use crate::testing::{RigidPlant, corrupt_velocity, fault_recovery};
+        fault_recovery(
+            c,
+            PiState::default(),
+            RigidPlant::new(),
+            |p, k| p.input(k),
+            corrupt_velocity,
+            |p, u| p.advance(u),
+            3000,
+            first,
+            faults,
+        )
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(24))]
+        /// Any input, f32 and f64, with and without a limit and a check: every command is
+        /// finite and within the limit (issue 11: NaN used to command the full negative
+        /// limit for good, and ∞ without a limit ∞ for good).
+        #[test]
+        fn every_command_is_finite_and_within_the_limit(
+            (first, faults) in crate::testing::burst(500..1500, 80, crate::testing::anything()),
+        ) {
+            for (limit, checked) in [(f64::INFINITY, false), (0.3, false), (0.3, true)] {
+                for r in [
+                    recovery(&limited::<f64>(limit, checked), first, &faults),
+                    recovery(&limited::<f32>(limit, checked), first, &faults),
+                ] {
+                    // (0.3 in f32 is 0.30000001.)
+                    prop_assert!(r.finite && r.max_abs <= limit * (1.0 + 1e-7), "{limit}: {r:?}");
+                }
+            }
+        }
+
+        /// Bursts of faults the check tells and errors it cannot: back within 1 % of the
+        /// fault-free command within 0.3 s of the end of the faults.
+        #[test]
+        fn recovers_from_any_fault_burst(
+            (first, faults) in crate::testing::burst(
+                1000..2000, 20, crate::testing::recoverable(6.3, 100.0, 0.25)),
+        ) {
+            for r in [
+                recovery(&limited::<f64>(0.3, true), first, &faults),
+                recovery(&limited::<f32>(0.3, true), first, &faults),
+            ] {
+                prop_assert!(r.finite && r.recovery <= 300, "{r:?}");
+            }
+        }
+    }
+
+    /// The faults of issue 11: one NaN measurement, with a limit and without.
+    #[test]
+    fn a_nan_is_refused_and_the_command_held() {
+        for limit in [0.2, f64::INFINITY] {
+            let c = limited::<f64>(limit, false);
+            let mut s = PiState::default();
+            let sp = Setpoint {
+                velocity: 10.0,
+                acceleration: 0.0,
+            };
+            let u1 = c.update(&mut s, VelocityInput::new(sp, at(9.9)));
+            let before = s;
+            for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+                let u = c.update(&mut s, VelocityInput::new(sp, at(bad)));
+                assert_eq!(u, u1, "{limit}: held");
+                assert_eq!(s.integral, before.integral);
+            }
+            assert_eq!((s.fault.count, s.fault.active), (3, true));
+            let u = c.update(&mut s, VelocityInput::new(sp, at(9.9)));
+            assert!(u.is_finite() && u > 0.0 && !s.fault.active);
         }
     }
 }

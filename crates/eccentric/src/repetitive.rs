@@ -137,15 +137,29 @@
 //! [`RepetitiveState::guard_count`]. As `ω → 0+` the factor `e^{AΔθ/ω} → 0` and the
 //! command tends to `ũ_i/β g` (for eq. (22): `u → ũ`), so the guard is continuous. A
 //! non-finite measurement, reference or result never enters the delay lines: the previous
-//! command is held and [`RepetitiveState::faults`] counts it. The command is therefore
-//! always finite. `output_limit` clamps it (the memory is not protected against windup
-//! while clamped; the paper has no limit).
+//! command is held and [`RepetitiveState::fault`] counts it ([`crate::fault`], shared by
+//! every compensator). The command is therefore always finite. `output_limit` clamps it
+//! (the memory is not protected against windup while clamped; the paper has no limit).
+//!
+//! With a plausibility check ([`RepetitiveConfig::with_plausibility`]: the plausible
+//! speed range, and the largest acceleration times the predicted interval `τ` of the last
+//! sample as the largest jump), an implausible speed is refused the same way; and the
+//! repetitive memory `m` (a speed: the target `ũ` plus the `K2` correction) is projected
+//! onto that range at each sample. Without it, a single sample of `−10³⁰` rad/s enters the
+//! speed line and, one period later, the memory, where the pure delay `m_i = m_{i−L} + …`
+//! keeps it for good; with the range it is refused, and whatever is accepted cannot wind
+//! the memory beyond the range. The projection changes nothing on the linearised loop
+//! while `m` stays inside it (every shipped scenario), so the sensitivity
+//! `(1 − λ^L)(1 − λK2)` of the analysis is unchanged there.
 //!
 //! A simulator or drive that samples by angle must also notice when no sample comes
 //! (the shaft stalled or reversed): that is outside this type, which only sees samples.
 
+use crate::compensator::{Compensator, Signal, Split, Trigger, VelocityInput};
+use crate::fault::{FAULT_SIGNALS, FaultKind, FaultState, Plausibility};
 use crate::validate::{finite, positive};
-use crate::{ConfigError, Float, Measurement, Setpoint, VelocityController};
+use crate::{ConfigError, Float, Measurement, Setpoint};
+use core::marker::PhantomData;
 
 /// The first-order plant `dy/dt = A y + β u` seen by the inner loop, `y = Ψ x` the
 /// undisturbed speed (rad/s) and `β = Ψ B`.
@@ -229,12 +243,21 @@ pub struct RepetitiveParams<T, C> {
 }
 
 /// A validated, immutable configuration of the repetitive compensator.
+///
+/// `C` holds the coefficients (as in [`RepetitiveParams`]); `S` is the storage of the
+/// state's delay lines ([`RepetitiveState`]): a `[T; N]` array in firmware, a `Vec<T>`
+/// in the laboratory, by default the same type as `C`. It is part of the configuration's
+/// type because the configuration determines its state's type (see [`Compensator`]);
+/// it is usually inferred from [`RepetitiveState::new`].
 #[derive(Debug, Clone, PartialEq)]
-pub struct RepetitiveConfig<T, C> {
+pub struct RepetitiveConfig<T, C, S = C> {
     params: RepetitiveParams<T, C>,
     beta: T,
     /// `(τ0, e^{Aτ0}, g(τ0))` of the linear design.
     frozen: Option<(T, T, T)>,
+    /// The check of the measured speed (range in rad/s, rate in rad/s²).
+    plausibility: Plausibility<T>,
+    storage: PhantomData<fn() -> S>,
 }
 
 /// What the inner loop computed at one sample.
@@ -252,16 +275,17 @@ pub struct InnerLoopOutput<T> {
 
 /// The compensator's memory and the internals of its last sample.
 ///
-/// `buffer` holds the four delay lines back to back: the memory `m` (`L` values), the past
-/// speeds (`L`), the past references (`k1_bar.len() + 1`) and the past `d̂`
-/// (`k2.len()`); `heads` is the slot of each where the next sample is written. The other
-/// fields are telemetry.
+/// The buffer holds the four delay lines back to back: the memory `m` (`L` values), the
+/// past speeds (`L`), the past references (`k1_bar.len() + 1`) and the past `d̂`
+/// (`k2.len()`); the heads are the slot of each where the next sample is written. Both
+/// are private, so that the buffer always has the length its configuration needs (build
+/// the state with [`RepetitiveState::new`]); the public fields are telemetry.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RepetitiveState<T, S> {
     /// The delay lines.
-    pub buffer: S,
+    buffer: S,
     /// Next write slot of `m`, `ω`, `r`, `d̂`.
-    pub heads: [usize; 4],
+    heads: [usize; 4],
     /// Whether the first sample has initialised the delay lines.
     pub primed: bool,
     /// `ũ_i` (rad/s): the speed the inner loop was asked to reach at the next sample.
@@ -280,8 +304,8 @@ pub struct RepetitiveState<T, S> {
     pub guarded: bool,
     /// Samples at which the A3 guard acted (saturating).
     pub guard_count: u32,
-    /// Samples refused because an input or result was not finite (saturating).
-    pub faults: u32,
+    /// Refused samples: an input or result not finite, or an implausible speed.
+    pub fault: FaultState<T>,
     /// Samples processed (saturating).
     pub samples: u32,
 }
@@ -361,7 +385,7 @@ fn exact_interval<T: Float>(a: T, y0: T, y1: T, dtheta: T) -> T {
     tau
 }
 
-impl<T: Float, C: AsRef<[T]>> RepetitiveConfig<T, C> {
+impl<T: Float, C: AsRef<[T]>, S> RepetitiveConfig<T, C, S> {
     /// Validates the parameters. Each error names its field: `a`, `b` and `psi` finite
     /// with `Ψ B ≠ 0` (`b`); `sample_angle` positive; `period_samples` at least 2;
     /// `k1_bar`, `k2` finite; `min_speed` or `standard_speed` positive; for an unstable
@@ -430,7 +454,23 @@ impl<T: Float, C: AsRef<[T]>> RepetitiveConfig<T, C> {
             params,
             beta,
             frozen,
+            plausibility: Plausibility::finite_only(),
+            storage: PhantomData,
         })
+    }
+
+    /// This configuration with the measured speed checked by `plausibility` and the
+    /// repetitive memory projected onto its range (see the module docs).
+    pub fn with_plausibility(self, plausibility: Plausibility<T>) -> Self {
+        Self {
+            plausibility,
+            ..self
+        }
+    }
+
+    /// The plausibility check of the measured speed.
+    pub fn plausibility(&self) -> &Plausibility<T> {
+        &self.plausibility
     }
 
     /// The validated parameters.
@@ -510,20 +550,29 @@ impl<T: Float, C: AsRef<[T]>> RepetitiveConfig<T, C> {
         }
     }
 
-    /// Processes one angle sample: the reference `r_i = setpoint.velocity` and the
-    /// measured speed `ω_i = measurement.velocity`; returns the command `u_i` to hold until
-    /// the next sample, `Δθ` of rotation later. Always finite.
-    pub fn update<S: AsRef<[T]> + AsMut<[T]>>(
+    /// One angle sample (see the [`Compensator`] impl).
+    fn sample(
         &self,
         state: &mut RepetitiveState<T, S>,
         setpoint: &Setpoint<T>,
         measurement: &Measurement<T>,
-    ) -> T {
+    ) -> T
+    where
+        S: AsRef<[T]> + AsMut<[T]>,
+    {
         state.samples = state.samples.saturating_add(1);
         let r = setpoint.velocity;
         let w = measurement.velocity;
-        if !(r.is_finite() && w.is_finite()) {
-            state.faults = state.faults.saturating_add(1);
+        // The time since the last sample is only predicted: τ of the last sample.
+        let dt = state.interval;
+        let refused = if r.is_finite() {
+            self.plausibility.check(&state.fault, w, dt)
+        } else {
+            Some(FaultKind::NotFinite)
+        };
+        if let Some(kind) = refused {
+            state.fault.reject(kind, dt);
+            self.skip(state, r);
             return state.u;
         }
         let lens = self.lens();
@@ -559,6 +608,13 @@ impl<T: Float, C: AsRef<[T]>> RepetitiveConfig<T, C> {
         let m_old = at(0, 0);
         let w_old = at(1, lw - 1);
         let memory = m_old + k1r - w_old;
+        // Projection onto the plausible speed range (a no-op without one).
+        let range = self.plausibility.params();
+        let memory = if memory < range.min || memory > range.max {
+            memory.max(range.min).min(range.max)
+        } else {
+            memory
+        };
         // ũ_i = m_i − Σ c_k d̂_{i−k}.
         let d_back = |k: usize| if k == 0 { d_hat } else { at(3, k) };
         let mut k2d = T::zero();
@@ -570,21 +626,11 @@ impl<T: Float, C: AsRef<[T]>> RepetitiveConfig<T, C> {
         let limit = self.params.output_limit;
         let u = inner.u.max(-limit).min(limit);
         if !(memory.is_finite() && u_tilde.is_finite() && u.is_finite()) {
-            state.faults = state.faults.saturating_add(1);
+            state.fault.reject(FaultKind::Result, dt);
+            self.skip(state, r);
             return state.u;
         }
-        // Commit.
-        let buf = state.buffer.as_mut();
-        for (line, value) in [(0, memory), (1, w), (2, r), (3, d_hat)] {
-            let len = lens[line];
-            if len == 0 {
-                continue;
-            }
-            if let Some(slot) = buf.get_mut(offsets[line] + heads[line] % len) {
-                *slot = value;
-            }
-            state.heads[line] = (heads[line] + 1) % len;
-        }
+        self.push(state, [memory, w, r, d_hat]);
         state.u_tilde = u_tilde;
         state.memory = memory;
         state.d_hat = d_hat;
@@ -595,7 +641,54 @@ impl<T: Float, C: AsRef<[T]>> RepetitiveConfig<T, C> {
         if inner.guarded {
             state.guard_count = state.guard_count.saturating_add(1);
         }
+        state.fault.accept(w);
         u
+    }
+}
+
+impl<T: Float, C: AsRef<[T]>, S: AsRef<[T]> + AsMut<[T]>> RepetitiveConfig<T, C, S> {
+    /// Writes this sample's `m`, `ω`, `r`, `d̂` into the delay lines and advances them.
+    fn push(&self, state: &mut RepetitiveState<T, S>, values: [T; 4]) {
+        let lens = self.lens();
+        let [lm, lw, lr, _] = lens;
+        let offsets = [0, lm, lm + lw, lm + lw + lr];
+        let heads = state.heads;
+        let buf = state.buffer.as_mut();
+        for (line, value) in values.into_iter().enumerate() {
+            let len = lens[line];
+            if len == 0 {
+                continue;
+            }
+            if let Some(slot) = buf.get_mut(offsets[line] + heads[line] % len) {
+                *slot = value;
+            }
+            state.heads[line] = (heads[line] + 1) % len;
+        }
+    }
+
+    /// A refused sample still marks `Δθ` of rotation: the delay lines advance, so that
+    /// they stay aligned with the shaft angle, with values that change nothing — the
+    /// memory keeps its slot (`m_i = m_{i−L}`), the speed is taken as the target `ũ`
+    /// (no tracking error to correct one period later), `d̂ = 0`, and the reference is
+    /// the last one when this one is not finite. Before the first sample nothing is
+    /// aligned yet and nothing moves.
+    fn skip(&self, state: &mut RepetitiveState<T, S>, r: T) {
+        if !state.primed {
+            return;
+        }
+        let [lm, lw, lr, _] = self.lens();
+        let [hm, _, hr, _] = state.heads;
+        let buf = state.buffer.as_ref();
+        // m_{i−L} is the slot about to be written; the last reference is one back.
+        let m_old = buf.get(hm).copied().unwrap_or(T::zero());
+        let r_last = if r.is_finite() {
+            r
+        } else {
+            buf.get(lm + lw + (hr + lr - 1) % lr)
+                .copied()
+                .unwrap_or(T::zero())
+        };
+        self.push(state, [m_old, state.u_tilde, r_last, T::zero()]);
     }
 }
 
@@ -604,7 +697,7 @@ impl<T: Float, S: AsRef<[T]> + AsMut<[T]>> RepetitiveState<T, S> {
     /// elements (else `ConfigError` on `buffer`). Its contents are overwritten at the
     /// first sample.
     pub fn new<C: AsRef<[T]>>(
-        config: &RepetitiveConfig<T, C>,
+        config: &RepetitiveConfig<T, C, S>,
         buffer: S,
     ) -> Result<Self, ConfigError> {
         if buffer.as_ref().len() != config.state_len() {
@@ -625,39 +718,72 @@ impl<T: Float, S: AsRef<[T]> + AsMut<[T]>> RepetitiveState<T, S> {
             phi: T::zero(),
             guarded: false,
             guard_count: 0,
-            faults: 0,
+            fault: FaultState::new(),
             samples: 0,
         })
+    }
+
+    /// The delay lines (see the type's docs), read-only.
+    pub fn buffer(&self) -> &S {
+        &self.buffer
+    }
+
+    /// The next write slot of each delay line (`m`, `ω`, `r`, `d̂`).
+    pub fn heads(&self) -> [usize; 4] {
+        self.heads
     }
 }
 
 /// A [`RepetitiveConfig`] with its [`RepetitiveState`].
-#[derive(Debug, Clone, PartialEq)]
-pub struct Repetitive<T, C, S> {
-    config: RepetitiveConfig<T, C>,
-    /// The memory and internals, readable at every sample.
-    pub state: RepetitiveState<T, S>,
-}
+pub type Repetitive<T, C, S> = Split<RepetitiveConfig<T, C, S>, RepetitiveState<T, S>>;
 
-impl<T: Float, C: AsRef<[T]>, S: AsRef<[T]> + AsMut<[T]>> Repetitive<T, C, S> {
-    /// Pairs a configuration with a state over `buffer` (see [`RepetitiveState::new`]).
-    pub fn new(config: RepetitiveConfig<T, C>, buffer: S) -> Result<Self, ConfigError> {
-        let state = RepetitiveState::new(&config, buffer)?;
-        Ok(Self { config, state })
-    }
+/// The repetitive compensator's telemetry, in the order [`Compensator::telemetry`]
+/// reports it.
+pub const REPETITIVE_SIGNALS: [Signal; 8] = [
+    Signal::new("u_tilde", "rad/s", "outer-loop command ũ"),
+    Signal::new("memory", "rad/s", "repetitive memory m"),
+    Signal::new("d_hat", "rad/s", "prediction error d̂ = ω − ũ(prev)"),
+    Signal::new("interval", "s", "predicted interval τ"),
+    Signal::new("phi", "-", "factor e^(Aτ)"),
+    Signal::new("guarded", "-", "A3 guard active"),
+    FAULT_SIGNALS[0],
+    FAULT_SIGNALS[1],
+];
 
-    /// The configuration.
-    pub fn config(&self) -> &RepetitiveConfig<T, C> {
-        &self.config
-    }
-}
-
-/// Call it once every `sample_angle` of rotation, not every fixed period.
-impl<T: Float, C: AsRef<[T]>, S: AsRef<[T]> + AsMut<[T]>> VelocityController<T>
-    for Repetitive<T, C, S>
+/// The repetitive compensator as a velocity-loop compensator triggered by angle
+/// ([`Trigger::Angle`]): call it once every `sample_angle` of rotation, not every fixed
+/// period. [`Compensator::update`] takes the reference `r_i = setpoint.velocity` and the
+/// measured speed `ω_i = measurement.velocity` and returns the command `u_i` to hold until
+/// the next sample, `Δθ` of rotation later; it is always finite.
+impl<T: Float, C: AsRef<[T]>, S: AsRef<[T]> + AsMut<[T]>> Compensator<T>
+    for RepetitiveConfig<T, C, S>
 {
-    fn update(&mut self, setpoint: &Setpoint<T>, measurement: &Measurement<T>) -> T {
-        self.config.update(&mut self.state, setpoint, measurement)
+    type Input = VelocityInput<T>;
+    type State = RepetitiveState<T, S>;
+
+    fn update(&self, state: &mut RepetitiveState<T, S>, input: VelocityInput<T>) -> T {
+        self.sample(state, &input.setpoint, &input.measurement)
+    }
+
+    fn trigger(&self) -> Trigger<T> {
+        Trigger::Angle(self.params.sample_angle)
+    }
+
+    fn telemetry(&self, state: &RepetitiveState<T, S>, sink: &mut dyn FnMut(&Signal, T)) {
+        let guarded = if state.guarded { T::one() } else { T::zero() };
+        let values = [
+            state.u_tilde,
+            state.memory,
+            state.d_hat,
+            state.interval,
+            state.phi,
+            guarded,
+            state.fault.flag(),
+            state.fault.count_value(),
+        ];
+        for (signal, value) in REPETITIVE_SIGNALS.iter().zip(values) {
+            sink(signal, value);
+        }
     }
 }
 
@@ -722,7 +848,12 @@ mod tests {
     fn refuses_each_invalid_parameter_by_name() {
         let good = params::<f64>(vec![0.1], vec![0.2], nonlinear(IntervalModel::Exact));
         let check = |p: RepetitiveParams<f64, Vec<f64>>, field: &str| {
-            assert_eq!(RepetitiveConfig::new(p).unwrap_err().field(), field);
+            assert_eq!(
+                RepetitiveConfig::<f64, Vec<f64>>::new(p)
+                    .unwrap_err()
+                    .field(),
+                field
+            );
         };
         let mut p = good.clone();
         p.model.a = f64::NAN;
@@ -819,12 +950,12 @@ mod tests {
         fn linearisation_reaches_the_target_on_the_model(
             w in 0.02f64..300.0, ut in 0.02f64..300.0,
         ) {
-            let c = RepetitiveConfig::new(params::<f64>(vec![], vec![], nonlinear(IntervalModel::Exact))).unwrap();
+            let c: RepetitiveConfig<f64, Vec<f64>> = RepetitiveConfig::new(params::<f64>(vec![], vec![], nonlinear(IntervalModel::Exact))).unwrap();
             let out = c.inner_loop(ut, w);
             let (y, theta) = model_path(-10.0, 10.0 * out.u, w, out.interval);
             prop_assert!((y - ut).abs() <= 1e-9 * ut.max(1.0));
             prop_assert!((theta - TAU / 36.0).abs() <= 1e-12);
-            let held = RepetitiveConfig::new(params::<f64>(vec![], vec![], nonlinear(IntervalModel::HeldSpeed))).unwrap();
+            let held: RepetitiveConfig<f64, Vec<f64>> = RepetitiveConfig::new(params::<f64>(vec![], vec![], nonlinear(IntervalModel::HeldSpeed))).unwrap();
             let out = held.inner_loop(w, w);
             let (y, theta) = model_path(-10.0, 10.0 * out.u, w, out.interval);
             prop_assert!((y - w).abs() <= 1e-9 * w.max(1.0));
@@ -851,8 +982,8 @@ mod tests {
             let c = RepetitiveConfig::new(params::<f64>(k1_bar_example(), k2_example(), inner)).unwrap();
             let mut s = state(&c);
             for w in ws {
-                let u = c.update(&mut s, &Setpoint { velocity: r, acceleration: 0.0 },
-                                 &Measurement { position: 0.0, velocity: w });
+                let u = c.update(&mut s, VelocityInput::new(Setpoint { velocity: r, acceleration: 0.0 },
+                                 Measurement { position: 0.0, velocity: w }));
                 prop_assert!(u.is_finite(), "u = {u} at ω = {w}");
                 prop_assert!(s.buffer.iter().all(|x| x.is_finite()));
             }
@@ -863,7 +994,7 @@ mod tests {
     fn general_model_reaches_its_target<T: Float>(tol: f64) {
         for (a, b, psi) in [(-4.0, 3.0, 2.5), (0.0, 1.5, 0.5), (2.0, -1.0, 3.0)] {
             for interval in [IntervalModel::HeldSpeed, IntervalModel::Exact] {
-                let c = RepetitiveConfig::new(RepetitiveParams {
+                let c: RepetitiveConfig<T, Vec<T>> = RepetitiveConfig::new(RepetitiveParams {
                     model: FirstOrderModel {
                         a: T::of(a),
                         b: T::of(b),
@@ -904,7 +1035,7 @@ mod tests {
 
     #[test]
     fn the_guard_is_continuous_as_the_speed_falls_to_zero() {
-        let c = RepetitiveConfig::new(params::<f64>(
+        let c: RepetitiveConfig<f64, Vec<f64>> = RepetitiveConfig::new(params::<f64>(
             vec![],
             vec![],
             nonlinear(IntervalModel::HeldSpeed),
@@ -962,14 +1093,16 @@ mod tests {
             out.push(w);
             c.update(
                 &mut s,
-                &Setpoint {
-                    velocity: T::of(r[i]),
-                    acceleration: T::zero(),
-                },
-                &Measurement {
-                    position: T::zero(),
-                    velocity: T::of(w),
-                },
+                VelocityInput::new(
+                    Setpoint {
+                        velocity: T::of(r[i]),
+                        acceleration: T::zero(),
+                    },
+                    Measurement {
+                        position: T::zero(),
+                        velocity: T::of(w),
+                    },
+                ),
             );
             w = s.u_tilde.as_f64() + d[i];
         }
@@ -1059,7 +1192,7 @@ mod tests {
 
     #[test]
     fn the_linear_design_uses_the_frozen_factors() {
-        let c = RepetitiveConfig::new(params::<f64>(
+        let c: RepetitiveConfig<f64, Vec<f64>> = RepetitiveConfig::new(params::<f64>(
             vec![],
             vec![],
             InnerLoop::Linear {
@@ -1075,7 +1208,7 @@ mod tests {
             assert!((out.u - (25.0 - e0 * w) / (1.0 - e0)).abs() < 1e-9);
         }
         // At the standard speed it equals the nonlinear eq. (23).
-        let nl = RepetitiveConfig::new(params::<f64>(
+        let nl: RepetitiveConfig<f64, Vec<f64>> = RepetitiveConfig::new(params::<f64>(
             vec![],
             vec![],
             nonlinear(IntervalModel::HeldSpeed),
@@ -1096,13 +1229,19 @@ mod tests {
             position: 0.0,
             velocity: w,
         };
-        let u1 = c.update(&mut s, &sp, &m(9.0));
+        let u1 = c.update(&mut s, VelocityInput::new(sp, m(9.0)));
         let before = s.clone();
-        let u2 = c.update(&mut s, &sp, &m(f64::NAN));
+        let u2 = c.update(&mut s, VelocityInput::new(sp, m(f64::NAN)));
         assert_eq!(u1, u2);
-        assert_eq!(s.buffer, before.buffer);
-        assert_eq!(s.faults, 1);
-        assert_eq!(s.heads, before.heads);
+        assert_eq!(s.fault.count, 1);
+        // The lines advance (the shaft turned Δθ), the memory keeps its slot.
+        let l = c.period_samples();
+        for line in 0..4 {
+            assert_ne!(s.heads[line], before.heads[line], "line {line}");
+        }
+        assert_eq!(s.buffer[before.heads[0]], before.buffer[before.heads[0]]);
+        assert_eq!(s.buffer[l + before.heads[1]], before.u_tilde);
+        assert_eq!(s.u_tilde, before.u_tilde);
     }
 
     #[test]
@@ -1113,14 +1252,16 @@ mod tests {
         let mut s = state(&c);
         let u = c.update(
             &mut s,
-            &Setpoint {
-                velocity: 30.0,
-                acceleration: 0.0,
-            },
-            &Measurement {
-                position: 0.0,
-                velocity: 10.0,
-            },
+            VelocityInput::new(
+                Setpoint {
+                    velocity: 30.0,
+                    acceleration: 0.0,
+                },
+                Measurement {
+                    position: 0.0,
+                    velocity: 10.0,
+                },
+            ),
         );
         assert_eq!(u, 1.5);
     }
@@ -1141,19 +1282,160 @@ mod tests {
         })
         .unwrap();
         assert_eq!(c.state_len(), 75);
-        let mut r = Repetitive::new(c, [0.0f32; 75]).unwrap();
-        let u = VelocityController::update(
-            &mut r,
-            &Setpoint {
+        let state = RepetitiveState::new(&c, [0.0f32; 75]).unwrap();
+        let mut r = Repetitive::new(c, state);
+        assert_eq!(r.trigger(), Trigger::Angle((TAU / 36.0) as f32));
+        let u = r.update(VelocityInput::new(
+            Setpoint {
                 velocity: 20.0,
                 acceleration: 0.0,
             },
-            &Measurement {
+            Measurement {
                 position: 0.0,
                 velocity: 19.0,
             },
-        );
+        ));
         assert!(u.is_finite());
         assert!((r.state.u_tilde - (19.0 + 0.7 * 1.0)).abs() < 1e-5);
+    }
+
+    /// The sampled plant of eq. (22) in the position domain, exact for a speed held over
+    /// each interval: `ω_{i+1} = e^{Aτ} ω_i + β g(τ) u_i + d_i`, `τ = Δθ/ω_i`, with a
+    /// disturbance `d_i = 0.3 sin(2π i/L)` periodic in the angle.
+    #[derive(Debug, Clone, Copy)]
+    struct AnglePlant {
+        omega: f64,
+        i: usize,
+    }
+
+    impl AnglePlant {
+        fn input<T: Float>(&self) -> VelocityInput<T> {
+            VelocityInput::new(
+                Setpoint {
+                    velocity: T::of(20.0),
+                    acceleration: T::zero(),
+                },
+                Measurement {
+                    position: T::zero(),
+                    velocity: T::of(self.omega),
+                },
+            )
+        }
+
+        fn advance<T: Float>(&mut self, u: T) {
+            let tau = TAU / 36.0 / self.omega.max(0.5);
+            let d = 0.3 * (TAU * self.i as f64 / 36.0).sin();
+            self.omega =
+                (-10.0 * tau).exp() * self.omega + 10.0 * g_of(-10.0, tau) * u.as_f64() + d;
+            self.i += 1;
+        }
+    }
+
+    /// The robust configuration: speeds in [0, 100] rad/s, at most 2000 rad/s² (times the
+    /// predicted interval, about 9 ms at 20 rad/s, as the largest jump), a limit of 100.
+    /// The rate must bound the plant's real acceleration under the compensator's own
+    /// commands (`|dω/dt| ≤ 10 ω + 10 |u|`, up to 2000 here): a tighter one refuses the
+    /// plant's real response to a correction while the last command is held, which can
+    /// run the shaft backwards (tried: 200 rad/s² does).
+    fn robust<T: Float>(checked: bool) -> RepetitiveConfig<T, Vec<T>> {
+        let mut p = params(
+            k1_bar_example(),
+            k2_example(),
+            nonlinear(IntervalModel::HeldSpeed),
+        );
+        p.output_limit = T::of(100.0);
+        let c = RepetitiveConfig::new(p).unwrap();
+        if !checked {
+            return c;
+        }
+        c.with_plausibility(
+            Plausibility::new(crate::fault::PlausibilityParams {
+                min: T::zero(),
+                max: T::of(100.0),
+                max_rate: T::of(2000.0),
+            })
+            .unwrap(),
+        )
+    }
+
+    fn recovery<T: Float>(
+        c: &RepetitiveConfig<T, Vec<T>>,
+        first: usize,
+        faults: &[crate::testing::Corruption],
+    ) -> crate::testing::Recovery {
+        crate::testing::fault_recovery(
+            c,
+            state(c),
+            AnglePlant { omega: 20.0, i: 0 },
+            |p, _| p.input(),
+            crate::testing::corrupt_velocity,
+            |p, u| p.advance(u),
+            2000,
+            first,
+            faults,
+        )
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(24))]
+        /// Any speed at all, f32 and f64, with and without the check: every command is
+        /// finite and within the limit.
+        #[test]
+        fn every_command_is_finite_and_within_the_limit(
+            (first, faults) in crate::testing::burst(100..800, 80, crate::testing::anything()),
+        ) {
+            for checked in [false, true] {
+                for r in [
+                    recovery(&robust::<f64>(checked), first, &faults),
+                    recovery(&robust::<f32>(checked), first, &faults),
+                ] {
+                    prop_assert!(r.finite && r.max_abs <= 100.0, "{r:?}");
+                }
+            }
+        }
+
+        /// Faults the check tells (NaN, ±∞, ±1e30, glitches beyond 400 rad/s — the
+        /// allowance after 20 refused samples —, a sensor pinned beyond 100 rad/s) and
+        /// errors it cannot (stale dropouts, glitches below 0.05 rad/s): within 10
+        /// revolutions (360 samples) of the end of the faults the command is back within
+        /// 1 % of the fault-free run's.
+        #[test]
+        fn recovers_from_any_fault_burst(
+            (first, faults) in crate::testing::burst(
+                500..1000, 20, crate::testing::recoverable(400.0, 100.0, 0.05)),
+        ) {
+            for r in [
+                recovery(&robust::<f64>(true), first, &faults),
+                recovery(&robust::<f32>(true), first, &faults),
+            ] {
+                prop_assert!(r.finite && r.recovery <= 360, "{r:?}");
+            }
+        }
+    }
+
+    /// Issue 11: one speed sample of −10³⁰ corrupted the memory for good. With a range it
+    /// is refused; the memory stays inside the range whatever is accepted.
+    #[test]
+    fn a_huge_sample_no_longer_corrupts_the_memory() {
+        use crate::testing::Corruption::Huge;
+        let bad = recovery(&robust::<f64>(false), 500, &[Huge(false)]);
+        assert!(bad.recovery == usize::MAX, "unprotected: {bad:?}");
+        let good = recovery(&robust::<f64>(true), 500, &[Huge(false)]);
+        // One period and the K2 filter's tail: the held command's effect on the plant
+        // is learnt and replayed once, as (1 − λ^L)(1 − λK2) predicts.
+        assert!(good.recovery <= 72, "refused: {good:?}");
+        let c = robust::<f64>(true);
+        let mut s = state(&c);
+        let mut p = AnglePlant { omega: 20.0, i: 0 };
+        for k in 0..400 {
+            let mut input = p.input::<f64>();
+            // A sensor reading far below the truth but within the rate for a while.
+            if k >= 100 {
+                input.measurement.velocity = 0.5;
+            }
+            let u = c.update(&mut s, input);
+            p.advance(u);
+            assert!(s.buffer.iter().take(36).all(|m| (0.0..=100.0).contains(m)));
+        }
     }
 }
