@@ -13,6 +13,8 @@ use eccentric::afc::{AfcState, LtvConfig, LtvState};
 use eccentric::friction::{
     FrictionFeedforwardConfig, FrictionFeedforwardParams, FrictionFeedforwardState, LuGreParams,
 };
+use eccentric::harmonic_afc::HarmonicAfcState;
+use eccentric::lookup_table::LookupTableState;
 use eccentric::pi::{PiConfig, PiParams, PiState};
 use eccentric::repetitive::{InnerLoop, IntervalModel, RepetitiveState};
 use eccentric::{AfcInput, Compensator, Float, Measurement, Setpoint, VelocityInput};
@@ -122,6 +124,36 @@ fn friction_feedforward<T: Float>() -> f64 {
     measure(&mut |k| config.update(&mut state, inputs[k % inputs.len()]).as_f64())
 }
 
+/// A velocity-loop compensator over the incumbents' speed ramp.
+fn velocity<T: Float, C: Compensator<T, Input = VelocityInput<T>>>(
+    config: &C,
+    mut state: C::State,
+) -> f64 {
+    let inputs = common::incumbent_inputs::<T>();
+    measure(&mut |k| config.update(&mut state, inputs[k % inputs.len()]).as_f64())
+}
+
+fn lookup_truncate<T: Float>() -> f64 {
+    velocity(
+        &common::lookup_truncate::<T>(),
+        LookupTableState::new(PiState::default()),
+    )
+}
+
+fn lookup_linear<T: Float>() -> f64 {
+    velocity(
+        &common::lookup_linear::<T>(),
+        LookupTableState::new(PiState::default()),
+    )
+}
+
+fn harmonic_afc<T: Float>() -> f64 {
+    velocity(
+        &common::harmonic_afc::<T>(),
+        HarmonicAfcState::new(PiState::default()),
+    )
+}
+
 fn held<T: Float>() -> InnerLoop<T> {
     InnerLoop::Nonlinear {
         interval: IntervalModel::HeldSpeed,
@@ -178,6 +210,12 @@ const ENTRIES: &[Entry] = &[
     }),
     ("friction_feedforward_f32", friction_feedforward::<f32>),
     ("friction_feedforward_f64", friction_feedforward::<f64>),
+    ("lookup_table_truncate_3600_f32", lookup_truncate::<f32>),
+    ("lookup_table_truncate_3600_f64", lookup_truncate::<f64>),
+    ("lookup_table_linear_1024_f32", lookup_linear::<f32>),
+    ("lookup_table_linear_1024_f64", lookup_linear::<f64>),
+    ("harmonic_afc_3_orders_f32", harmonic_afc::<f32>),
+    ("harmonic_afc_3_orders_f64", harmonic_afc::<f64>),
 ];
 
 fn main() {

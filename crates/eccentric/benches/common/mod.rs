@@ -4,6 +4,11 @@
 use eccentric::aec::{AecConfig, AecState};
 use eccentric::afc::{AfcConfig, AfcParams, Algorithm};
 use eccentric::filter::{StateSpaceFilter, StateSpaceParams};
+use eccentric::harmonic_afc::{
+    Design, HarmonicAfcConfig, HarmonicAfcParams, HoldCompensation, LoopModel, VelocityMeasurement,
+};
+use eccentric::lookup_table::{Interpolation, LookupTable, LookupTableConfig, LookupTableParams};
+use eccentric::pi::{PiConfig, PiParams};
 use eccentric::{Compensator, Float, Measurement, Mode, Setpoint, VelocityInput};
 
 /// Criterion's measurement by the CPU time of the benchmarking thread
@@ -186,4 +191,88 @@ pub fn repetitive_inputs<T: Float>() -> Vec<VelocityInput<T>> {
             )
         })
         .collect()
+}
+
+/// The PI regulator the incumbents (lookup table, harmonic AFC) run over: Table I's
+/// inertia, 50 and 400 rad/s corners, 1 ms.
+pub fn incumbent_pi_params<T: Float>() -> PiParams<T> {
+    let j = T::of(0.0022);
+    PiParams {
+        kp: j * T::of(50.0),
+        ki: j * T::of(400.0),
+        inertia: j,
+        sample_time: T::of(1e-3),
+        output_limit: T::of(1.0),
+    }
+}
+
+/// 1000 samples of a speed ramp from 10 rad/s at 40 rad/s², with a 12th-order ripple
+/// on the measured speed.
+pub fn incumbent_inputs<T: Float>() -> Vec<VelocityInput<T>> {
+    (0..1000)
+        .map(|k| {
+            let t = f64::from(k) * 1e-3;
+            let v = 10.0 + 40.0 * t;
+            let x = 10.0 * t + 20.0 * t * t;
+            VelocityInput {
+                setpoint: Setpoint {
+                    velocity: T::of(v),
+                    acceleration: T::of(40.0),
+                },
+                measurement: Measurement {
+                    position: T::of(x),
+                    velocity: T::of(v + 0.01 * (12.0 * x).cos()),
+                },
+            }
+        })
+        .collect()
+}
+
+/// A 12th-order cogging table of `n` entries a revolution.
+pub fn cogging_table<T: Float>(n: usize) -> Vec<T> {
+    (0..n)
+        .map(|i| T::of(0.02 * (12.0 * i as f64 * core::f64::consts::TAU / n as f64).cos()))
+        .collect()
+}
+
+/// ODrive's table: 3600 entries, read by truncation, over the PI.
+pub fn lookup_truncate<T: Float>() -> LookupTableConfig<PiConfig<T>, Vec<T>, T> {
+    LookupTableConfig::new(
+        PiConfig::new(incumbent_pi_params::<T>()).unwrap(),
+        LookupTable::new(
+            cogging_table::<T>(3600),
+            LookupTableParams::firmware(Interpolation::Truncate),
+        )
+        .unwrap(),
+    )
+}
+
+/// moteus's table: 1024 entries, read by linear interpolation one sample ahead, over the PI.
+pub fn lookup_linear<T: Float>() -> LookupTableConfig<PiConfig<T>, Vec<T>, T> {
+    LookupTableConfig::new(
+        PiConfig::new(incumbent_pi_params::<T>()).unwrap(),
+        LookupTable::new(
+            cogging_table::<T>(1024),
+            LookupTableParams::latency_compensated(Interpolation::Linear, T::of(1e-3)),
+        )
+        .unwrap(),
+    )
+}
+
+/// The harmonic AFC at orders 12, 18 and 36 over the PI.
+pub fn harmonic_afc<T: Float>() -> HarmonicAfcConfig<PiConfig<T>, T, 4> {
+    let p = incumbent_pi_params::<T>();
+    HarmonicAfcConfig::new(
+        PiConfig::new(p).unwrap(),
+        &[12, 18, 36],
+        HarmonicAfcParams {
+            model: LoopModel::from_pi(&p, p.inertia, VelocityMeasurement::Exact),
+            design: Design::Sampled,
+            hold: HoldCompensation::IntervalAverage,
+            gain: T::of(16.0),
+            gain_per_radian: T::one(),
+            amplitude_limit: T::one(),
+        },
+    )
+    .unwrap()
 }
