@@ -125,6 +125,17 @@ impl Layout {
     }
 }
 
+/// The terms of [`ContinuousAfc::eval`] that depend on the time alone.
+#[derive(Debug, Clone, Copy)]
+struct TimeTerms {
+    t: f64,
+    /// `sin α(t)`, `cos α(t)`.
+    s: f64,
+    c: f64,
+    /// `d(t)`.
+    d: f64,
+}
+
 /// The signals of the loop at one instant.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct LoopSignals {
@@ -207,6 +218,23 @@ impl ContinuousAfc {
 
     /// The signals at `(t, x)`; with `dx`, also the derivatives.
     pub fn eval(&self, t: f64, x: &[f64], dx: Option<&mut [f64]>) -> LoopSignals {
+        self.eval_at(&self.time_terms(t), x, dx)
+    }
+
+    /// What depends on the time alone: the phase, its sine and cosine, the disturbance.
+    fn time_terms(&self, t: f64) -> TimeTerms {
+        let alpha = self.profile.phase(t);
+        let (s, c) = alpha.sin_cos();
+        TimeTerms {
+            t,
+            s,
+            c,
+            d: self.series.value(alpha),
+        }
+    }
+
+    /// [`ContinuousAfc::eval`] with the time's terms computed.
+    fn eval_at(&self, tt: &TimeTerms, x: &[f64], dx: Option<&mut [f64]>) -> LoopSignals {
         let l = self.layout();
         let (xp, rest) = x.split_at(l.plant);
         let (xc, rest) = rest.split_at(l.estimate);
@@ -214,14 +242,12 @@ impl ContinuousAfc {
         let (xu, rest) = rest.split_at(l.estimate);
         let (xf, th) = rest.split_at(l.prefilter);
         let theta = [th[0], th[1]];
-        let alpha = self.profile.phase(t);
-        let (s, c) = alpha.sin_cos();
+        let (s, c, d) = (tt.s, tt.c, tt.d);
         let u_bar = c * theta[0] + s * theta[1];
         let u = match &self.prefilter {
             Some(f) => f.output(xf, u_bar),
             None => u_bar,
         };
-        let d = self.series.value(alpha);
         let y = self.plant_c.iter().zip(xp).map(|(a, b)| a * b).sum::<f64>()
             + self.plant_d[0] * u
             + self.plant_d[1] * d;
@@ -276,8 +302,16 @@ impl ContinuousAfc {
     ) -> Option<f64> {
         let mut rk = Rk4::new(x.len());
         let h = (t1 - t0) / steps as f64;
+        // RK4's second and third stages share their time, and a step's last stage is
+        // often at the next step's first time: the time's terms (three transcendental
+        // functions) are kept from one evaluation to the next at the same `t`, bit for
+        // bit what they would be computed again.
+        let mut last = self.time_terms(t0);
         let mut f = |t: f64, x: &[f64], dx: &mut [f64]| {
-            self.eval(t, x, Some(dx));
+            if t.to_bits() != last.t.to_bits() {
+                last = self.time_terms(t);
+            }
+            self.eval_at(&last, x, Some(dx));
         };
         visit(t0, x);
         for k in 0..steps {
@@ -343,6 +377,28 @@ mod tests {
             "e − w_Fᵀφ reached {worst_identity:e}"
         );
         assert!(last < 0.05, "‖φ(3 s)‖ = {last}");
+    }
+
+    /// `integrate` keeps the time's terms between evaluations at the same time: the
+    /// trajectory is, bit for bit, that of RK4 on `eval`, which computes them each time.
+    #[test]
+    fn integrate_is_rk4_on_eval_bit_for_bit() {
+        let m = paper_loop(Algorithm::AugmentedError);
+        let mut a = m.initial_state([0.0, 0.0]);
+        let mut b = a.clone();
+        let steps = 5_000;
+        let (t0, t1) = (0.3, 1.3);
+        m.integrate(&mut a, t0, t1, steps, 1e9, |_, _| {});
+        let mut rk = Rk4::new(b.len());
+        let mut f = |t: f64, x: &[f64], dx: &mut [f64]| {
+            m.eval(t, x, Some(dx));
+        };
+        let h = (t1 - t0) / steps as f64;
+        for k in 0..steps {
+            rk.step(&mut f, t0 + k as f64 * h, &mut b, h);
+        }
+        assert!(a.iter().zip(&b).all(|(p, q)| p.to_bits() == q.to_bits()));
+        assert!(a.iter().any(|v| *v != 0.0));
     }
 
     /// The paper's Fig. 11 in continuous time: the gradient law diverges.
