@@ -13,6 +13,7 @@ use crate::plot::{PanelPlot, Series};
 use crate::scenario::{ControllerKind, LtiModel, PlantSpec, Run, Scenario};
 use crate::simulate::{Simulated, Simulation, simulate};
 use crate::trace::TimeResponse;
+use rayon::prelude::*;
 
 const FIG11: &str = "afc-fig11";
 const FIG12: &str = "afc-fig12";
@@ -232,37 +233,66 @@ pub(super) fn section(results: &Results) -> Section {
                 .into(),
         ],
     };
-    if let Some(res) = results.get(FIG11) {
-        plant_claims(&mut out, res);
-        fig11_claims(&mut out, res);
-        theory_claims(&mut out, res);
-    } else {
-        out.claims.push(unmeasured(
-            "Sec. V, Figs. 10–11",
-            "the gradient algorithm goes unstable; the augmented error drives the output to zero",
-            "unstable / y → 0",
-            format!("scenario `{FIG11}` was not found under scenarios/"),
-        ));
-    }
-    if let Some(res) = results.get(FIG12) {
-        fig12_claims(&mut out, res, results.get(FIG11));
-    } else {
-        out.claims.push(unmeasured(
-            "Sec. V, Fig. 12",
-            "good performance for σ ≥ 100",
-            "σ = 1000, 100 good",
-            format!("scenario `{FIG12}` was not found under scenarios/"),
-        ));
-    }
-    if let Some(res) = results.get(FIG14) {
-        fig14_claims(&mut out, res);
-    } else {
-        out.claims.push(unmeasured(
-            "Sec. V, Figs. 13–14",
-            "control on the first mass: the output is greatly suppressed",
-            "greatly suppressed",
-            format!("scenario `{FIG14}` was not found under scenarios/"),
-        ));
+    // The groups of claims are independent (each reruns its own loops, the longest the
+    // 20 µs continuous-time references): measured in parallel, gathered in this order.
+    type Group<'r> = Box<dyn Fn(&mut Out<'r>) + Send + Sync + 'r>;
+    let (fig11, fig12, fig14) = (results.get(FIG11), results.get(FIG12), results.get(FIG14));
+    let groups: Vec<Group<'_>> = vec![
+        Box::new(move |out| match fig11 {
+            Some(res) => plant_claims(out, res),
+            None => out.claims.push(unmeasured(
+                "Sec. V, Figs. 10–11",
+                "the gradient algorithm goes unstable; the augmented error drives the output to zero",
+                "unstable / y → 0",
+                format!("scenario `{FIG11}` was not found under scenarios/"),
+            )),
+        }),
+        Box::new(move |out| {
+            if let Some(res) = fig11 {
+                fig11_claims(out, res);
+            }
+        }),
+        Box::new(move |out| {
+            if let Some(res) = fig11 {
+                theory_claims(out, res);
+            }
+        }),
+        Box::new(move |out| match fig12 {
+            Some(res) => fig12_claims(out, res, fig11),
+            None => out.claims.push(unmeasured(
+                "Sec. V, Fig. 12",
+                "good performance for σ ≥ 100",
+                "σ = 1000, 100 good",
+                format!("scenario `{FIG12}` was not found under scenarios/"),
+            )),
+        }),
+        Box::new(move |out| match fig14 {
+            Some(res) => fig14_claims(out, res),
+            None => out.claims.push(unmeasured(
+                "Sec. V, Figs. 13–14",
+                "control on the first mass: the output is greatly suppressed",
+                "greatly suppressed",
+                format!("scenario `{FIG14}` was not found under scenarios/"),
+            )),
+        }),
+    ];
+    let parts: Vec<Out<'_>> = groups
+        .par_iter()
+        .map(|group| {
+            let mut part = Out {
+                results,
+                claims: Vec::new(),
+                figures: Vec::new(),
+                notes: Vec::new(),
+            };
+            group(&mut part);
+            part
+        })
+        .collect();
+    for part in parts {
+        out.claims.extend(part.claims);
+        out.figures.extend(part.figures);
+        out.notes.extend(part.notes);
     }
     Section {
         title: "Augmented-error adaptive feedforward cancellation — Section V (Figs. 9–14), Lemma 1, Theorem 1".into(),

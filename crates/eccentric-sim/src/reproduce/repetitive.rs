@@ -1540,15 +1540,27 @@ fn table_claims(ctx: &mut Ctx<'_>) {
     let rows: Vec<Row> = TABLE_SPEEDS
         .par_iter()
         .map(|&w| {
-            let unc = uncompensated(&plant, &dist, w, angle, &sim);
+            // Every run of a row is independent: they go to the pool one by one, so that
+            // the slowest row (1 rad/s: 1 ms steps for minutes of simulated time) does not
+            // hold one core while the other idles.
+            let (unc, runs): (_, Vec<_>) = rayon::join(
+                || uncompensated(&plant, &dist, w, angle, &sim),
+                || {
+                    designs
+                        .par_iter()
+                        .map(|(_, d)| {
+                            rayon::join(
+                                || table_run(&plant, &dist, d, w, RUN_REVS, &sim),
+                                || from_rest_run(&plant, d, w, &sim),
+                            )
+                        })
+                        .collect()
+                },
+            );
             let u0 = unc.map_or(w, |u| u.0);
-            let cells = designs
+            let cells = runs
                 .iter()
-                .map(|(_, d)| {
-                    let (r, dense, t_on) = table_run(&plant, &dist, d, w, RUN_REVS, &sim);
-                    let rest = from_rest_run(&plant, d, w, &sim);
-                    cell(&r, dense.as_ref(), t_on, u0, &rest, w)
-                })
+                .map(|((r, dense, t_on), rest)| cell(r, dense.as_ref(), *t_on, u0, rest, w))
                 .collect();
             let radius = lin_cfg.as_ref().map_or(f64::NAN, |p| {
                 let InnerLoop::Linear { standard_speed } = p.inner_loop else {
