@@ -1,9 +1,9 @@
 //! Cost of one `update` of the lookup table (ODrive's 3600-entry truncating read and
 //! moteus's 1024-entry linear read, each over the PI) and of the harmonic AFC (three
 //! orders over the PI), in f32 and f64. Inputs are precomputed (1000 samples of a speed
-//! ramp cycled through) so that the benchmark measures `update` alone.
+//! ramp cycled through) so that the benchmark measures `update` alone, by CPU time.
 
-use criterion::{Criterion, criterion_group, criterion_main};
+use criterion::{criterion_group, criterion_main};
 use eccentric::harmonic_afc::HarmonicAfcState;
 use eccentric::lookup_table::LookupTableState;
 use eccentric::pi::PiState;
@@ -13,8 +13,10 @@ use std::hint::black_box;
 #[allow(dead_code)]
 mod common;
 
+use common::Bench;
+
 fn run<T: Float, C: Compensator<T, Input = VelocityInput<T>>>(
-    c: &mut Criterion,
+    c: &mut Bench,
     name: &str,
     config: &C,
     mut state: C::State,
@@ -29,7 +31,7 @@ fn run<T: Float, C: Compensator<T, Input = VelocityInput<T>>>(
     });
 }
 
-fn lookup<T: Float>(c: &mut Criterion, suffix: &str) {
+fn lookup<T: Float>(c: &mut Bench, suffix: &str) {
     run(
         c,
         &format!("lookup_table_truncate_3600_{suffix}"),
@@ -44,7 +46,7 @@ fn lookup<T: Float>(c: &mut Criterion, suffix: &str) {
     );
 }
 
-fn harmonic<T: Float>(c: &mut Criterion, suffix: &str) {
+fn harmonic<T: Float>(c: &mut Bench, suffix: &str) {
     run(
         c,
         &format!("harmonic_afc_3_orders_{suffix}"),
@@ -53,12 +55,16 @@ fn harmonic<T: Float>(c: &mut Criterion, suffix: &str) {
     );
 }
 
-fn benches(c: &mut Criterion) {
+fn benches(c: &mut Bench) {
     lookup::<f32>(c, "f32");
     lookup::<f64>(c, "f64");
     harmonic::<f32>(c, "f32");
     harmonic::<f64>(c, "f64");
 }
 
-criterion_group!(incumbent, benches);
+criterion_group! {
+    name = incumbent;
+    config = common::criterion();
+    targets = benches
+}
 criterion_main!(incumbent);

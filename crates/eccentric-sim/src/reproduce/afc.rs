@@ -238,7 +238,8 @@ pub(super) fn section(results: &Results) -> Section {
     type Group<'r> = Box<dyn Fn(&mut Out<'r>) + Send + Sync + 'r>;
     let (fig11, fig12, fig14) = (results.get(FIG11), results.get(FIG12), results.get(FIG14));
     let groups: Vec<Group<'_>> = vec![
-        Box::new(move |out| match fig11 {
+        Box::new(move |out| {
+            match fig11 {
             Some(res) => plant_claims(out, res),
             None => out.claims.push(unmeasured(
                 "Sec. V, Figs. 10–11",
@@ -246,6 +247,7 @@ pub(super) fn section(results: &Results) -> Section {
                 "unstable / y → 0",
                 format!("scenario `{FIG11}` was not found under scenarios/"),
             )),
+        }
         }),
         Box::new(move |out| {
             if let Some(res) = fig11 {
