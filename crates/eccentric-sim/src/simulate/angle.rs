@@ -302,8 +302,8 @@ pub(super) fn run(
                     t,
                     reason: StopReason::Reversed {
                         t,
-                        velocity: velocity,
-                        position: position,
+                        velocity,
+                        position,
                         since_sample: position - (target - angle),
                         sample: k,
                     },
@@ -320,9 +320,9 @@ pub(super) fn run(
                         timeout: stall_timeout,
                         sample: k,
                         sample_time: t_sample,
-                        position: position,
+                        position,
                         target,
-                        velocity: velocity,
+                        velocity,
                     },
                 });
             }
