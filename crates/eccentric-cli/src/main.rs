@@ -13,8 +13,8 @@
 
 use anyhow::Context;
 use clap::{Parser, Subcommand};
+use eccentric_reproduce::{Results, ScenarioResult, Verdict, render_markdown, sections};
 use eccentric_sim::output::{summary_table, write_outputs};
-use eccentric_sim::reproduce::{Results, ScenarioResult, Verdict, render_markdown, sections};
 use eccentric_sim::scenario::{Scenario, ScenarioError};
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};

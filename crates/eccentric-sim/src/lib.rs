@@ -1,15 +1,15 @@
 //! # eccentric-sim — the laboratory
 //!
-//! Plant models, a sampled-data simulator, metrics, scenario files and the claims of the
-//! papers, in which the compensators of the `eccentric` core crate are tuned, compared
-//! and checked. Data flows one way:
+//! Plant models, a sampled-data simulator, metrics and scenario files, in which the
+//! compensators of the `eccentric` core crate are tuned, compared and checked. Data flows one way:
 //!
 //! ```text
 //! scenario -> plant + compensator -> simulate -> trace -> metrics / plots / report
 //! ```
 //!
 //! The simulator knows nothing of the command line; the `eccentric` binary is a thin
-//! layer over [`scenario`], [`output`] and [`reproduce`].
+//! layer over [`scenario`] and [`output`]; the papers' claims are measured in the
+//! `eccentric-reproduce` crate.
 #![forbid(unsafe_code)]
 
 pub mod aec_theory;
@@ -26,7 +26,6 @@ pub mod output;
 pub mod plant;
 pub mod plot;
 pub mod reference;
-pub mod reproduce;
 pub mod scenario;
 pub mod sensor;
 pub mod simulate;

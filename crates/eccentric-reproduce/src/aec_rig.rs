@@ -2,7 +2,7 @@
 //! eccentric-wheel rig, Figs. 5–8 and Table II, in simulation of the modelled rig.
 //!
 //! The paper's experiments ran on a real rig; here they run on its model
-//! ([`crate::plant::EccentricRig`]): Table I's parameters, the LuGre friction whose level
+//! ([`eccentric_sim::plant::EccentricRig`]): Table I's parameters, the LuGre friction whose level
 //! follows the eccentric wheel's normal force, a 120 000-count encoder and the velocity
 //! differentiated over the 1 ms sample. What the model cannot have (the rubber ring's
 //! non-uniform deformation, unmodelled friction, the real rig's noise) is said claim by
@@ -12,11 +12,11 @@
 use super::{
     Claim, Figure, Measured, Results, ScenarioResult, Section, Verdict, draw_figure, report_file,
 };
-use crate::metrics::{Quantifiers, quantifiers};
-use crate::plant::EccentricRig;
-use crate::plot::{PanelPlot, Series};
-use crate::scenario::{ControllerKind, PlantSpec, Run, Scenario};
-use crate::trace::TimeResponse;
+use eccentric_sim::metrics::{Quantifiers, quantifiers};
+use eccentric_sim::plant::EccentricRig;
+use eccentric_sim::plot::{PanelPlot, Series};
+use eccentric_sim::scenario::{ControllerKind, PlantSpec, Run, Scenario};
+use eccentric_sim::trace::TimeResponse;
 use std::fmt::Write as _;
 
 const PAPER: &str = "C. Canudas de Wit and L. Praly, “Adaptive eccentricity compensation”, IEEE Trans. Control Systems Technology 8(5), 2000, Section IV";
@@ -1013,7 +1013,7 @@ fn fig8(
 /// The Table II v_d4 runs (30–50 rad/s, the stiffest) again with 160 RK4 substeps a
 /// sample instead of Dormand–Prince: the largest velocity difference.
 fn integration_check(results: &Results, out: &mut Out) -> Measured<()> {
-    use crate::ode::Integrator;
+    use eccentric_sim::ode::Integrator;
     let res = scenario(results, TABLE2[3])?;
     let mut s = res.scenario.clone();
     let was = s.simulation.integrator;

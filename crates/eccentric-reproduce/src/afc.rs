@@ -2,17 +2,17 @@
 
 use super::Collector as Out;
 use super::{Claim, Measured, Results, ScenarioResult, Section, Verdict, unmeasured};
-use crate::afc_theory::ContinuousAfc;
-use crate::controller::{AfcForm, AfcSpec, Discretization};
-use crate::disturbance::{Disturbance, FrequencyProfile};
-use crate::lti::{Polynomial, TransferFunction};
-use crate::metrics::rms;
-use crate::ode::Integrator;
-use crate::plant::{LtiPlant, Mass};
-use crate::plot::{PanelPlot, Series};
-use crate::scenario::{ControllerKind, LtiModel, PlantSpec, Run, Scenario};
-use crate::simulate::{Simulated, Simulation, simulate};
-use crate::trace::TimeResponse;
+use eccentric_sim::afc_theory::ContinuousAfc;
+use eccentric_sim::controller::{AfcForm, AfcSpec, Discretization};
+use eccentric_sim::disturbance::{Disturbance, FrequencyProfile};
+use eccentric_sim::lti::{Polynomial, TransferFunction};
+use eccentric_sim::metrics::rms;
+use eccentric_sim::ode::Integrator;
+use eccentric_sim::plant::{LtiPlant, Mass};
+use eccentric_sim::plot::{PanelPlot, Series};
+use eccentric_sim::scenario::{ControllerKind, LtiModel, PlantSpec, Run, Scenario};
+use eccentric_sim::simulate::{Simulated, Simulation, simulate};
+use eccentric_sim::trace::TimeResponse;
 
 const FIG11: &str = "afc-fig11";
 const FIG12: &str = "afc-fig12";
@@ -905,7 +905,7 @@ fn fig12_claims(out: &mut Out<'_>, res: &ScenarioResult, fig11: Option<&Scenario
         if let Some(Ok(t)) = fig11.map(|r| completed(r, "open_loop")) {
             return late_rms(t, w);
         }
-        let mut c = crate::controller::OpenLoop;
+        let mut c = eccentric_sim::controller::OpenLoop;
         let r = simulate(
             s.plant.plant(),
             &s.reference,

@@ -13,7 +13,7 @@ mod aec_simulation;
 mod afc;
 mod repetitive;
 
-use crate::scenario::{Run, Scenario};
+use eccentric_sim::scenario::{Run, Scenario};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -167,7 +167,7 @@ impl Collector<'_> {
         file: &str,
         title: &str,
         caption: &str,
-        panels: &[crate::plot::PanelPlot],
+        panels: &[eccentric_sim::plot::PanelPlot],
         columns: usize,
     ) {
         match draw_figure(self.results, file, title, caption, panels, columns) {
@@ -184,11 +184,11 @@ pub(crate) fn draw_figure(
     file: &str,
     title: &str,
     caption: &str,
-    panels: &[crate::plot::PanelPlot],
+    panels: &[eccentric_sim::plot::PanelPlot],
     columns: usize,
 ) -> Result<Figure, String> {
     let (abs, rel) = report_file(results, file);
-    crate::plot::write_png(&abs, title, panels, columns)
+    eccentric_sim::plot::write_png(&abs, title, panels, columns)
         .map(|()| Figure {
             caption: caption.into(),
             path: rel,

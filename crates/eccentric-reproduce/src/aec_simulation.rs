@@ -4,11 +4,11 @@ use super::{
     Claim, Figure, Measured, Results, Section, Verdict, completed_run, draw_figure, figure_path,
     unmeasured,
 };
-use crate::aec_theory::{ContinuousAec, lyapunov_worst_increase};
-use crate::disturbance::Disturbance;
-use crate::metrics::{rms, value_at};
-use crate::plot::{PanelPlot, Series};
-use crate::scenario::{ControllerKind, PlantSpec, Scenario};
+use eccentric_sim::aec_theory::{ContinuousAec, lyapunov_worst_increase};
+use eccentric_sim::disturbance::Disturbance;
+use eccentric_sim::metrics::{rms, value_at};
+use eccentric_sim::plot::{PanelPlot, Series};
+use eccentric_sim::scenario::{ControllerKind, PlantSpec, Scenario};
 
 const SCENARIO: &str = "aec-simulation";
 /// The scenarios this section reads.
@@ -176,12 +176,12 @@ pub(super) fn section(results: &Results) -> Section {
                     model.integrate(&mut q, 0.0, t_end, steps, |tt, st| {
                         if k.is_multiple_of(stride) {
                             series_t.push(tt);
-                            series_theta.push(st[crate::aec_theory::idx::THETA_HAT]);
+                            series_theta.push(st[eccentric_sim::aec_theory::idx::THETA_HAT]);
                             series_v.push(model.lyapunov(tt, st));
                         }
                         k += 1;
                     });
-                    let theta_cont = q[crate::aec_theory::idx::THETA_HAT];
+                    let theta_cont = q[eccentric_sim::aec_theory::idx::THETA_HAT];
                     // The sampled loop against the continuous one, at three sample times.
                     let fine_t = &series_t;
                     let fine_theta = &series_theta;
@@ -286,12 +286,12 @@ pub(super) fn section(results: &Results) -> Section {
 }
 
 /// The scenario's AEC run again with sample time `h` (the plant integrated as finely).
-fn resampled_run(s: &Scenario, h: f64) -> Option<crate::trace::TimeResponse> {
+fn resampled_run(s: &Scenario, h: f64) -> Option<eccentric_sim::trace::TimeResponse> {
     use eccentric::aec::{AecConfig, AecParams};
     let mut s = s.clone();
     let ratio = s.simulation.sample_time / h;
     s.simulation.sample_time = h;
-    if let crate::ode::Integrator::Rk4 { substeps } = &mut s.simulation.integrator {
+    if let eccentric_sim::ode::Integrator::Rk4 { substeps } = &mut s.simulation.integrator {
         *substeps = ((f64::from(*substeps) * ratio).round() as u32).max(1);
     }
     let c = s.controller(CONTROLLER)?.clone();
@@ -308,7 +308,7 @@ fn resampled_run(s: &Scenario, h: f64) -> Option<crate::trace::TimeResponse> {
         ..*config.params()
     })
     .ok()?;
-    let spec = crate::scenario::ControllerSpec {
+    let spec = eccentric_sim::scenario::ControllerSpec {
         name: c.name,
         kind: ControllerKind::Aec {
             config,

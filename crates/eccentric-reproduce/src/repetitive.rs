@@ -9,18 +9,18 @@
 
 use super::Collector as Ctx;
 use super::{Figure, Results, Section, figure_path, find_run, report_file, unmeasured};
-use crate::controller::{Controller, Sample, Trigger};
-use crate::design::k1::{ControlPenalty, design_k1};
-use crate::design::k2::{sensitivity, weighted_sensitivity};
-use crate::design::loop_poles::loop_radius;
-use crate::disturbance::{Disturbance, HarmonicSeries};
-use crate::plant::FirstOrderRotor;
-use crate::plot::{PanelPlot, Series};
-use crate::reference::Reference;
-use crate::scenario::{ControllerKind, ControllerSpec, PlantSpec, Scenario};
-use crate::simulate::{Simulated, Simulation, StopReason, simulate, simulate_dense};
-use crate::trace::{ColumnSpec, TimeResponse};
 use eccentric::repetitive::{InnerLoop, IntervalModel, RepetitiveConfig};
+use eccentric_sim::controller::{Controller, Sample, Trigger};
+use eccentric_sim::design::k1::{ControlPenalty, design_k1};
+use eccentric_sim::design::k2::{sensitivity, weighted_sensitivity};
+use eccentric_sim::design::loop_poles::loop_radius;
+use eccentric_sim::disturbance::{Disturbance, HarmonicSeries};
+use eccentric_sim::plant::FirstOrderRotor;
+use eccentric_sim::plot::{PanelPlot, Series};
+use eccentric_sim::reference::Reference;
+use eccentric_sim::scenario::{ControllerKind, ControllerSpec, PlantSpec, Scenario};
+use eccentric_sim::simulate::{Simulated, Simulation, StopReason, simulate, simulate_dense};
+use eccentric_sim::trace::{ColumnSpec, TimeResponse};
 use rayon::prelude::*;
 use std::f64::consts::TAU;
 use std::fmt::Write as _;
@@ -476,7 +476,7 @@ fn design_claims(ctx: &mut Ctx<'_>) {
         p.initial_velocity = 10.0;
         let mut sim = res.scenario.simulation;
         sim.duration = 1.5;
-        sim.integrator = crate::ode::Integrator::Rk4 { substeps: 40 };
+        sim.integrator = eccentric_sim::ode::Integrator::Rk4 { substeps: 40 };
         let mut c = exact.kind.build();
         let r = simulate(
             &p,
