@@ -13,10 +13,9 @@
 
 use anyhow::Context;
 use clap::{Parser, Subcommand};
-use eccentric_reproduce::{Results, ScenarioResult, Verdict, render_markdown, sections};
+use eccentric_reproduce::{ReproduceError, Verdict};
 use eccentric_sim::output::{summary_table, write_outputs};
 use eccentric_sim::scenario::{Scenario, ScenarioError};
-use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
@@ -51,7 +50,7 @@ enum Command {
         /// Output folder (created if needed).
         #[arg(long, short, default_value = "report")]
         out: PathBuf,
-        /// Folder of scenario files [default: ./scenarios, else the repository's].
+        /// Folder of scenario files [default: ./scenarios, in the working directory].
         #[arg(long)]
         scenarios: Option<PathBuf>,
     },
@@ -79,6 +78,16 @@ enum Failure {
 impl From<ScenarioError> for Failure {
     fn from(e: ScenarioError) -> Self {
         Failure::Input(e.to_string())
+    }
+}
+
+impl From<ReproduceError> for Failure {
+    fn from(e: ReproduceError) -> Self {
+        if e.is_input() {
+            Failure::Input(e.to_string())
+        } else {
+            Failure::Other(e.into())
+        }
     }
 }
 
@@ -155,103 +164,26 @@ fn check(files: &[PathBuf]) -> Result<(), Failure> {
     }
 }
 
-fn scenario_dir(given: Option<PathBuf>) -> PathBuf {
-    given.unwrap_or_else(|| {
-        let here = PathBuf::from("scenarios");
-        if here.is_dir() {
-            here
-        } else {
-            Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios")
-        }
-    })
-}
-
 fn reproduce(out: &Path, scenarios: Option<PathBuf>) -> Result<(), Failure> {
-    let dir = scenario_dir(scenarios);
-    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
-        .with_context(|| format!("reading the scenario folder {}", dir.display()))?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
-        .collect();
-    files.sort();
-    if files.is_empty() {
-        return Err(Failure::Input(format!(
-            "no scenario file (*.toml) in {}",
-            dir.display()
-        )));
-    }
-    // Validate everything before running anything.
-    let parsed: Vec<Scenario> = files
-        .iter()
-        .map(|f| Scenario::from_file(f))
-        .collect::<Result<_, _>>()?;
-    let mut names = std::collections::BTreeSet::new();
-    for s in &parsed {
-        if !names.insert(s.name.clone()) {
-            return Err(Failure::Input(format!(
-                "{}: name: scenario name `{}` is used by another file in {}",
-                s.source.display(),
-                s.name,
-                dir.display()
-            )));
-        }
-    }
-    let start = Instant::now();
-    let done: Vec<(Scenario, Vec<eccentric_sim::scenario::Run>, f64)> = parsed
-        .into_par_iter()
-        .map(|s| {
-            let t0 = Instant::now();
-            let runs = s.run();
-            let dt = t0.elapsed().as_secs_f64();
-            (s, runs, dt)
-        })
-        .collect();
-    let mut results = Results {
-        out_dir: out.to_owned(),
-        ..Default::default()
-    };
-    for (s, runs, dt) in done {
-        let sub = PathBuf::from(&s.name);
-        write_outputs(&s, &runs, &out.join(&sub))
-            .with_context(|| format!("writing the outputs of {}", s.name))?;
+    let dir = eccentric_reproduce::scenario_dir(scenarios.as_deref())?;
+    let r = eccentric_reproduce::reproduce(&dir, out, |t| {
         println!(
-            "ran {:<28} {} controller(s) in {dt:6.2} s",
-            s.name,
-            runs.len()
+            "ran {:<28} {} controller(s) in {:6.2} s",
+            t.name, t.controllers, t.seconds
         );
-        results.scenarios.insert(
-            s.name.clone(),
-            ScenarioResult {
-                scenario: s,
-                runs,
-                dir: sub,
-            },
-        );
-    }
-    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
-    let secs = sections(&results);
-    let md = render_markdown(&secs, &results);
-    let report = out.join("report.md");
-    let tmp = out.join(".report.md.partial");
-    std::fs::write(&tmp, md).with_context(|| format!("writing {}", tmp.display()))?;
-    std::fs::rename(&tmp, &report).with_context(|| format!("writing {}", report.display()))?;
-    let claims: Vec<_> = secs.iter().flat_map(|s| &s.claims).collect();
-    let holds = claims
-        .iter()
-        .filter(|c| c.verdict == Verdict::Holds)
-        .count();
+    })?;
     println!(
         "{} of {} claims hold; report written to {} in {:.1} s",
-        holds,
-        claims.len(),
-        report.display(),
-        start.elapsed().as_secs_f64()
+        r.holds(),
+        r.claims().count(),
+        r.report.display(),
+        r.seconds
     );
-    for c in claims.iter().filter(|c| c.verdict != Verdict::Holds) {
+    for c in r.claims() {
         let v = match &c.verdict {
+            Verdict::Holds => continue,
             Verdict::Fails => "does not hold".to_owned(),
             Verdict::NotMeasured(w) => format!("not measured ({w})"),
-            Verdict::Holds => unreachable!(),
         };
         println!("  {}: {} — {v}", c.source, c.statement);
     }

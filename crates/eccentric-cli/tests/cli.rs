@@ -205,3 +205,22 @@ fn reproduce_writes_the_report() {
     assert_eq!(report.matches("\n## ").count(), 1, "{report}");
     assert!(!report.contains("not measured"), "{report}");
 }
+
+#[test]
+fn reproduce_outside_the_repository_says_where_it_looked_and_exits_2() {
+    let cwd = tempfile::tempdir().unwrap();
+    let out = cwd.path().join("report");
+    let o = Command::new(env!("CARGO_BIN_EXE_eccentric"))
+        .args(["reproduce", "--out", out.to_str().unwrap()])
+        .current_dir(cwd.path())
+        .output()
+        .expect("the binary runs");
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("scenarios"), "{err}");
+    assert!(err.contains("--scenarios DIR"), "{err}");
+    assert!(
+        !out.exists(),
+        "nothing is written before the scenarios are found"
+    );
+}

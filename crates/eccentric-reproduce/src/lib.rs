@@ -12,6 +12,11 @@ mod aec_rig;
 mod aec_simulation;
 mod afc;
 mod repetitive;
+mod run;
+
+pub use run::{
+    DEFAULT_SCENARIO_DIR, ReproduceError, Reproduction, ScenarioTiming, reproduce, scenario_dir,
+};
 
 use eccentric_sim::scenario::{Run, Scenario};
 use std::collections::BTreeMap;
