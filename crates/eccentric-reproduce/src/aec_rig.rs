@@ -623,7 +623,7 @@ fn fig7(results: &Results, out: &mut Out) -> Measured<()> {
         || kp0 * kp0 * var_v >= table_var_u_min
         || g_far_printed.abs() >= 1.0;
     out.claims.push(Claim {
-        source: "Sec. IV-B/C, NOTES.md".into(),
+        source: "Sec. IV-B/C, docs/errata.md#aec-14".into(),
         statement: "the printed gains k_v = 40, k_P = 50, k_I = 400 are J·40, J·50, J·400 (as k_v = J·40 in Section III)".into(),
         paper: "printed without J; Fig. 7: |T_AEC| > |T_PI| on [0, 40 rad/s], ≈ elsewhere; Table II: var u ≥ 0.0023".into(),
         ours: format!(

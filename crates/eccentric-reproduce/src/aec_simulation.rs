@@ -61,11 +61,12 @@ pub(super) fn section(results: &Results) -> Section {
          (x = 0, v = v_d(0) = 20 rad/s), the observer's v̂ at the measured velocity, \
          θ̂ = ẑ1 = ẑ2 = 0. θ̂'s transient depends on this choice."
             .to_owned(),
-        "v_d = 20 cos(π/2)t is read as v_d(t) = 20 cos(πt/2) (NOTES.md); the velocity \
-         reverses every 2 s and the compensator runs through the reversals."
+        "v_d = 20 cos(π/2)t is read as v_d(t) = 20 cos(πt/2) (docs/errata.md#aec-4); the \
+         velocity reverses every 2 s and the compensator runs through the reversals."
             .to_owned(),
         "Eq. (27) is implemented as the observer J dv̂/dt = … and eq. (30) with J/2 in \
-         place of the misprinted σ/2 (NOTES.md). No acceleration is measured."
+         place of the misprinted σ/2 (docs/errata.md#aec-1, #aec-3). No acceleration is \
+         measured."
             .to_owned(),
         "The compensator is sampled at 1 ms (observer: one RK4 step per sample over the \
          held command and the linearly interpolated velocity); the plant is integrated \

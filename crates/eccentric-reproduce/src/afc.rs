@@ -206,7 +206,7 @@ pub(super) fn section(results: &Results) -> Section {
         claims: Vec::new(),
         figures: Vec::new(),
         notes: vec![
-            "Not printed in the paper, chosen here (NOTES.md): the frequency profile \
+            "Not printed in the paper, chosen here (docs/errata.md#afc-3): the frequency profile \
              ω_d(t) = 18 − 15 cos(2πt / 5 s), sweeping 3 → 33 → 3 rad/s every 5 s, and the \
              disturbance force d(t) = cos(α_d(t) − 1) on the second mass, α_d = ∫ω_d dt in \
              closed form. The late window is [20, 30] s: two sweep periods."
@@ -227,7 +227,7 @@ pub(super) fn section(results: &Results) -> Section {
              Lemma 1 true in discrete time at any g h (see `eccentric::afc`)."
                 .into(),
             "The pseudo-gradient of [4] is not printed: it is implemented as the plain \
-             filtered-regressor gradient dθ/dt = −g w_F y (NOTES.md), discretised exactly \
+             filtered-regressor gradient dθ/dt = −g w_F y (docs/errata.md#afc-4), discretised exactly \
              like the augmented error law."
                 .into(),
         ],

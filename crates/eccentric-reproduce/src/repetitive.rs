@@ -428,7 +428,7 @@ pub(super) fn section(results: &Results) -> Section {
         claims: Vec::new(),
         figures: Vec::new(),
         notes: vec![
-            "Δθ = 2π/L = 2π/36 = 0.1745 rad: the printed 0.008727 rad is not 2π/36 (papers/NOTES.md); with the disturbance (21) of period 2π, L = 36 samples a revolution means 2π/36.".into(),
+            "Δθ = 2π/L = 2π/36 = 0.1745 rad: the printed 0.008727 rad is not 2π/36 (docs/errata.md#rep-1); with the disturbance (21) of period 2π, L = 36 samples a revolution means 2π/36.".into(),
             "Eq. (23) is implemented with the A the print drops: u_i = (ũ_i − e^{−10Δθ/ω_i} ω_i)/(1 − e^{−10Δθ/ω_i}), the instance of eq. (7) for A = −10, B = 10, Ψ = 1; the interval is predicted as Δθ/ω_i (eq. (23)'s approximation, `interval = \"held_speed\"`).".into(),
             "λ is the one-sample delay (λ = z⁻¹). The outer loop is eq. (11) with N = λ, X = λ^{L−1}, Y' = 1, implemented as a disturbance observer d̂_i = ω_i − ũ_{i−1} and a memory m_i = m_{i−L} + (K1 r)_i − ω_{i−L+1}, ũ_i = m_i − (K2 d̂)_i, which is (11) exactly (tested against a polynomial implementation).".into(),
             "The linear design of the paper's reference [1] is the same outer loop over eq. (7) with its factors frozen at the standard speed 20 rad/s: the ZOH model linearised at that speed.".into(),
@@ -537,7 +537,8 @@ fn design_claims(ctx: &mut Ctx<'_>) {
     // K2 with W̃ = 1.
     let src = "Sec. 3.2.2, eq. (19); Sec. 4";
     let st = "with W̃ = 1, min ‖W̃(1 − λK2)‖∞ over stable K2 is 1, at K2 = 0";
-    let pa = "W̃ = 1 used (value not printed; 1 by the maximum modulus principle, NOTES.md)";
+    let pa =
+        "W̃ = 1 used (value not printed; 1 by the maximum modulus principle, docs/errata.md#rep-4)";
     match find_run(ctx.results, FIG2, "nonlinear").and_then(|(res, _)| {
         let c = res
             .scenario

@@ -39,9 +39,9 @@
 //! the change of coordinates (25) removes it, and this implementation never measures or
 //! differentiates the acceleration.
 //!
-//! Two misprints of the printed paper are corrected here (see `papers/NOTES.md`): eq. (27)
-//! is printed with `J dv/dt` on its left, it is the observer `J dv̂/dt`; eq. (30) is
-//! printed with `σ/2`, it is `J/2` by eq. (25).
+//! Two misprints of the printed paper are corrected here (`docs/errata.md#aec-1`,
+//! `docs/errata.md#aec-3`): eq. (27) is printed with `J dv/dt` on its left, it is the
+//! observer `J dv̂/dt`; eq. (30) is printed with `σ/2`, it is `J/2` by eq. (25).
 //!
 //! ## Stability
 //!

@@ -16,8 +16,8 @@
 //!
 //! This module is written for the first-order plant the paper simulates: scalar `A`,
 //! `B`, `Ψ` (the general `(A, B, Ψ)` of eq. (1) with a one-dimensional state, which meets
-//! the paper's assumptions A1, relative degree one, and A2, no zeros). With `y = Ψ x` the
-//! undisturbed speed, `dy/dt = A y + β u`, `β = Ψ B`. Section 4's plant
+//! the paper's assumptions A1, all zeros stable (it has none), and A2, relative degree
+//! one). With `y = Ψ x` the undisturbed speed, `dy/dt = A y + β u`, `β = Ψ B`. Section 4's plant
 //! `J dω/dt + D ω = B_u u + B_v v1` is `A = −D/J = −10`, `B = B_u/J = 10`, `Ψ = 1`
 //! (eq. (22)); [`FirstOrderModel::from_physical`] builds it.
 //!
@@ -38,7 +38,7 @@
 //! makes `ω_{i+1} = ũ_i + v_i` (eq. (9)): the plant seen by the outer loop is the pure
 //! one-sample delay `P = λ` (eq. (10)), whatever the speed. For eq. (22) this is eq. (23),
 //! `u_i = (ũ_i − e^{−10 τ_i} ω_i)/(1 − e^{−10 τ_i})` (the printed (23) drops the `A` in
-//! the first exponential; `papers/NOTES.md`). The speed-dependent factors `e^{Aτ_i}` and
+//! the first exponential; `docs/errata.md#rep-2`). The speed-dependent factors `e^{Aτ_i}` and
 //! `g(τ_i)` are recomputed at every sample. `τ_i` itself depends on the speed over the
 //! coming interval, which is not known when `u_i` is computed; [`IntervalModel`] says how
 //! it is predicted:
@@ -227,7 +227,7 @@ pub struct RepetitiveParams<T, C> {
     /// The plant model of the inner loop.
     pub model: FirstOrderModel<T>,
     /// `Δθ` (rad): the compensator is sampled every `Δθ` of rotation. Paper: `2π/36`
-    /// (the printed 0.008727 rad is a misprint, `papers/NOTES.md`).
+    /// (the printed 0.008727 rad is a misprint, `docs/errata.md#rep-1`).
     pub sample_angle: T,
     /// `L`: samples per period of the disturbance (at least 2). Paper: 36.
     pub period_samples: usize,
