@@ -1,14 +1,13 @@
 //! Canudas de Wit & Praly (2000), Section III: the simulation of Fig. 2.
 
-use super::{
-    Claim, Figure, Measured, Results, Section, Verdict, completed_run, draw_figure, figure_path,
-    unmeasured,
-};
-use eccentric_sim::aec_theory::{ContinuousAec, lyapunov_worst_increase};
+use crate::claim::{ClaimSpec, Criterion, Measurement, Observation};
+use crate::{Figure, Measured, Results, Section, completed_run, draw_figure, figure_path};
+use eccentric_sim::aec_theory::{ContinuousAec, idx, lyapunov_worst_increase};
 use eccentric_sim::disturbance::Disturbance;
 use eccentric_sim::metrics::{rms, value_at};
 use eccentric_sim::plot::{PanelPlot, Series};
 use eccentric_sim::scenario::{ControllerKind, PlantSpec, Scenario};
+use eccentric_sim::trace::TimeResponse;
 
 const SCENARIO: &str = "aec-simulation";
 /// The scenarios this section reads.
@@ -54,7 +53,6 @@ fn continuous_model(s: &Scenario) -> Measured<ContinuousAec> {
 }
 
 pub(super) fn section(results: &Results) -> Section {
-    let mut claims = Vec::new();
     let mut figures = Vec::new();
     let mut notes = vec![
         "Initial conditions are not given in the paper: the plant starts at the reference \
@@ -73,209 +71,42 @@ pub(super) fn section(results: &Results) -> Section {
          with 10 RK4 substeps per sample."
             .to_owned(),
     ];
-    match completed_run(results, SCENARIO, CONTROLLER) {
-        Err(why) => {
-            for (src, st, pa) in [
-                ("Sec. III, Fig. 2", "θ̂ converges to ω²", "θ̂ → 0.04"),
-                (
-                    "Sec. III, Fig. 2",
-                    "tracking error falls once compensation starts",
-                    "substantial improvement",
-                ),
-            ] {
-                claims.push(unmeasured(src, st, pa, why.clone()));
-            }
-        }
-        Ok((res, run)) => {
-            let s = &res.scenario;
-            let trace = &run.result.trace;
-            let t_end = s.simulation.duration;
+    // The model is read from the scenario even if its run stopped, so that every claim's
+    // text (some name the scenario's ω² and switch-on time) is the same measured or not.
+    let model = results
+        .get(SCENARIO)
+        .ok_or_else(|| format!("scenario `{SCENARIO}` was not found under scenarios/"))
+        .and_then(|res| continuous_model(&res.scenario));
+    let specs = claims(model.as_ref().ok());
+    let measured = completed_run(results, SCENARIO, CONTROLLER)
+        .and_then(|(res, run)| Ok((res, run, model.clone()?)));
+    let observations: [Measured<Measurement>; 5] = match measured {
+        Err(why) => std::array::from_fn(|_| Err(why.clone())),
+        Ok((res, run, model)) => {
             figures.push(Figure {
                 caption: "Fig. 2 reproduced: velocity and reference, tracking error, disturbance and its estimate ẑ1, θ̂".into(),
                 path: figure_path(res, &format!("{CONTROLLER}.png")),
             });
-            match continuous_model(s) {
-                Err(why) => claims.push(unmeasured("Sec. III", "θ̂ converges to ω²", "θ̂ → ω²", why)),
-                Ok(model) => {
-                    let omega2 = model.frequency * model.frequency;
-                    let theta_end = value_at(trace, "theta_hat", t_end).unwrap_or(f64::NAN);
-                    let rel = (theta_end - omega2).abs() / omega2;
-                    claims.push(Claim {
-                        source: "Sec. III, Fig. 2 (lower right)".into(),
-                        statement: "θ̂ converges to its true value ω²".into(),
-                        paper: format!("θ̂ → ω² = {omega2:.4}"),
-                        ours: format!(
-                            "θ̂({t_end} s) = {theta_end:.4} ({:.1} % from ω²)",
-                            100.0 * rel
-                        ),
-                        criterion: "within 10 % of ω² at the end of the run".into(),
-                        verdict: Verdict::from(rel <= 0.10),
-                    });
-                    let c = model.compensate_after;
-                    let before = rms(trace, "error", (c - 1.0).max(0.0), c).unwrap_or(f64::NAN);
-                    let after = rms(trace, "error", t_end - 1.0, t_end).unwrap_or(f64::NAN);
-                    let ratio = before / after;
-                    claims.push(Claim {
-                        source: "Sec. III, Fig. 2 (upper right)".into(),
-                        statement: format!("the tracking error falls once compensation starts at t = {c} s"),
-                        paper: "\"substantial improvements can be observed with eccentricity compensation\"".into(),
-                        ours: format!(
-                            "RMS e over [{:.0}, {c}] s = {before:.4} rad/s; over [{:.0}, {t_end}] s = {after:.2e} rad/s; {ratio:.0}× smaller",
-                            (c - 1.0).max(0.0),
-                            t_end - 1.0
-                        ),
-                        criterion: "at least 100× smaller over the last second".into(),
-                        verdict: Verdict::from(ratio >= 100.0),
-                    });
-                    let mismatch: Vec<f64> = trace
-                        .column("disturbance_estimate")
-                        .zip(trace.column("disturbance"))
-                        .map(|(a, b)| a.iter().zip(b).map(|(x, y)| x - y).collect())
-                        .unwrap_or_default();
-                    let t = trace.t();
-                    let late: Vec<f64> = t
-                        .iter()
-                        .zip(&mismatch)
-                        .filter(|(tt, _)| **tt >= t_end - 1.0)
-                        .map(|(_, m)| *m)
-                        .collect();
-                    let rms_mismatch =
-                        (late.iter().map(|m| m * m).sum::<f64>() / late.len().max(1) as f64).sqrt();
-                    claims.push(Claim {
-                        source: "Sec. III, Fig. 2 (lower left)".into(),
-                        statement: "the eccentricity estimate ẑ1 converges fast to the true disturbance z1".into(),
-                        paper: "\"a fast convergence of the eccentricity estimated to its true value\"".into(),
-                        ours: format!(
-                            "RMS(ẑ1 − z1) over the last second = {rms_mismatch:.2e} N m = {:.2} % of Λ = {}",
-                            100.0 * rms_mismatch / model.amplitude,
-                            model.amplitude
-                        ),
-                        criterion: "below 5 % of Λ over the last second".into(),
-                        verdict: Verdict::from(rms_mismatch <= 0.05 * model.amplitude),
-                    });
-                    // Theorem 1 along a finely integrated continuous trajectory.
-                    let steps = (t_end * 20_000.0).round() as usize;
-                    let (worst, v0, v_end) = lyapunov_worst_increase(&model, t_end, steps);
-                    claims.push(Claim {
-                        source: "Sec. II, Theorem 1, eqs. (17)–(19)".into(),
-                        statement: "V = ½[J k1(ṽ² + s e²) + z̃1² + ω² z̃2² + γ⁻¹θ̃²] never increases".into(),
-                        paper: "dV/dt = −k0 k1 ṽ² − s k_v k1 e² ≤ 0".into(),
-                        ours: format!(
-                            "continuous loop, RK4 at 50 µs: V(0) = {v0:.3e}, V({t_end} s) = {v_end:.3e}, largest step-to-step increase {:.1e} of V(0)",
-                            worst.max(0.0)
-                        ),
-                        criterion: "no increase beyond 1e-9 of V(0) within a mode".into(),
-                        verdict: Verdict::from(worst <= 1e-9),
-                    });
-                    // The sampled implementation against the continuous loop.
-                    let mut q = model.initial_state(0.0, 0.0, 0.0);
-                    let mut series_t = Vec::new();
-                    let mut series_theta = Vec::new();
-                    let mut series_v = Vec::new();
-                    let stride = 200;
-                    let mut k = 0usize;
-                    model.integrate(&mut q, 0.0, t_end, steps, |tt, st| {
-                        if k.is_multiple_of(stride) {
-                            series_t.push(tt);
-                            series_theta.push(st[eccentric_sim::aec_theory::idx::THETA_HAT]);
-                            series_v.push(model.lyapunov(tt, st));
-                        }
-                        k += 1;
-                    });
-                    let theta_cont = q[eccentric_sim::aec_theory::idx::THETA_HAT];
-                    // The sampled loop against the continuous one, at three sample times.
-                    let fine_t = &series_t;
-                    let fine_theta = &series_theta;
-                    let gaps: Vec<(f64, f64)> = [1e-3, 5e-4, 2.5e-4]
-                        .iter()
-                        .filter_map(|&h| {
-                            let tr = resampled_run(s, h)?;
-                            let th = tr.column("theta_hat")?;
-                            let tt = tr.t();
-                            let gap = fine_t
-                                .iter()
-                                .zip(fine_theta)
-                                .filter_map(|(tc, vc)| {
-                                    let k = (tc / h).round() as usize;
-                                    (k < tt.len()).then(|| (th[k] - vc).abs())
-                                })
-                                .fold(0.0, f64::max);
-                            Some((h, gap))
-                        })
-                        .collect();
-                    let ratios: Vec<f64> = gaps.windows(2).map(|w| w[0].1 / w[1].1).collect();
-                    let first_order =
-                        gaps.len() == 3 && ratios.iter().all(|r| (1.7..2.3).contains(r));
-                    claims.push(Claim {
-                        source: "implementation check".into(),
-                        statement: "the sampled compensator (eqs. 26–30, no acceleration) converges to the continuous loop (eqs. 9–12 and 19, with the true acceleration) as the sample time shrinks".into(),
-                        paper: "the two forms are equivalent (change of coordinates (25)); the paper simulates in continuous time".into(),
-                        ours: format!(
-                            "max over the run of |θ̂_sampled − θ̂_continuous|: {}; ratios {}; θ̂(10 s): sampled at 1 ms {theta_end:.5}, continuous {theta_cont:.5}",
-                            gaps.iter().map(|(h, g)| format!("{g:.2e} at h = {} ms", h * 1e3)).collect::<Vec<_>>().join(", "),
-                            ratios.iter().map(|r| format!("{r:.2}")).collect::<Vec<_>>().join(", ")
-                        ),
-                        criterion: "first order: each halving of h halves the gap (ratio 1.7–2.3); the held command is a half-sample delay".into(),
-                        verdict: Verdict::from(first_order),
-                    });
-                    let sampled_theta = trace
-                        .column("theta_hat")
-                        .map(<[f64]>::to_vec)
-                        .unwrap_or_default();
-                    let panels = [
-                        PanelPlot {
-                            title: "Lyapunov function V along the continuous loop (log scale)"
-                                .into(),
-                            x_label: "t [s]".into(),
-                            y_label: "V [-]".into(),
-                            series: vec![Series {
-                                label: "V(t)".into(),
-                                x: series_t.clone(),
-                                y: series_v,
-                            }],
-                            log_x: false,
-                            log_y: true,
-                        },
-                        PanelPlot {
-                            title: "θ̂: sampled compensator vs continuous loop".into(),
-                            x_label: "t [s]".into(),
-                            y_label: "θ̂ [-]".into(),
-                            series: vec![
-                                Series {
-                                    label: "sampled, 1 ms".into(),
-                                    x: t.to_vec(),
-                                    y: sampled_theta,
-                                },
-                                Series {
-                                    label: "continuous".into(),
-                                    x: series_t,
-                                    y: series_theta,
-                                },
-                                Series {
-                                    label: "ω²".into(),
-                                    x: vec![0.0, t_end],
-                                    y: vec![omega2, omega2],
-                                },
-                            ],
-                            log_x: false,
-                            log_y: false,
-                        },
-                    ];
-                    match draw_figure(
-                        results,
-                        "aec-simulation-theory.png",
-                        "AEC, Section III: theory checks",
-                        "Theorem 1: V(t) non-increasing within each mode (it jumps when s switches on at 5 s); θ̂ of the sampled and the continuous loop",
-                        &panels,
-                        2,
-                    ) {
-                        Ok(f) => figures.push(f),
-                        Err(note) => notes.push(note),
-                    }
-                }
+            let (observations, theory) = measure(&res.scenario, &run.result.trace, &model);
+            match draw_figure(
+                results,
+                "aec-simulation-theory.png",
+                "AEC, Section III: theory checks",
+                "Theorem 1: V(t) non-increasing within each mode (it jumps when s switches on at 5 s); θ̂ of the sampled and the continuous loop",
+                &theory,
+                2,
+            ) {
+                Ok(f) => figures.push(f),
+                Err(note) => notes.push(note),
             }
+            observations.map(Ok)
         }
-    }
+    };
+    let claims = specs
+        .iter()
+        .zip(observations)
+        .map(|(spec, m)| spec.judge(m))
+        .collect();
     Section {
         title: "Adaptive eccentricity compensation — Section III, simulation (Fig. 2)".into(),
         paper: PAPER.into(),
@@ -284,6 +115,249 @@ pub(super) fn section(results: &Results) -> Section {
         figures,
         notes,
     }
+}
+
+/// The section's claims, declared once; `model` (the scenario's continuous loop) names
+/// ω² and the switch-on time where it is known.
+fn claims(model: Option<&ContinuousAec>) -> [ClaimSpec; 5] {
+    let omega2 = model.map(|m| m.frequency * m.frequency);
+    [
+        ClaimSpec {
+            source: "Sec. III, Fig. 2 (lower right)".into(),
+            statement: "θ̂ converges to its true value ω²".into(),
+            paper: omega2.map_or("θ̂ → ω²".into(), |w| {
+                format!("θ̂ → ω² = {w:.4}").into()
+            }),
+            criterion: Criterion::WithinRelative {
+                tolerance: 0.10,
+                of: "ω²",
+                when: "at the end of the run",
+            },
+        },
+        ClaimSpec {
+            source: "Sec. III, Fig. 2 (upper right)".into(),
+            statement: model.map_or(
+                "the tracking error falls once compensation starts".into(),
+                |m| {
+                    format!(
+                        "the tracking error falls once compensation starts at t = {} s",
+                        m.compensate_after
+                    )
+                    .into()
+                },
+            ),
+            paper: "\"substantial improvements can be observed with eccentricity compensation\""
+                .into(),
+            criterion: Criterion::AtLeastRatio {
+                ratio: 100.0,
+                comparison: "smaller",
+                when: "over the last second",
+            },
+        },
+        ClaimSpec {
+            source: "Sec. III, Fig. 2 (lower left)".into(),
+            statement: "the eccentricity estimate ẑ1 converges fast to the true disturbance z1"
+                .into(),
+            paper: "\"a fast convergence of the eccentricity estimated to its true value\"".into(),
+            criterion: Criterion::BelowFraction {
+                fraction: 0.05,
+                of: "Λ",
+                when: "over the last second",
+            },
+        },
+        ClaimSpec {
+            source: "Sec. II, Theorem 1, eqs. (17)–(19)".into(),
+            statement: "V = ½[J k1(ṽ² + s e²) + z̃1² + ω² z̃2² + γ⁻¹θ̃²] never increases".into(),
+            paper: "dV/dt = −k0 k1 ṽ² − s k_v k1 e² ≤ 0".into(),
+            criterion: Criterion::NoIncreaseBeyond {
+                fraction: 1e-9,
+                of: "V(0)",
+                scope: "within a mode",
+            },
+        },
+        ClaimSpec {
+            source: "implementation check".into(),
+            statement: "the sampled compensator (eqs. 26–30, no acceleration) converges to the \
+                        continuous loop (eqs. 9–12 and 19, with the true acceleration) as the \
+                        sample time shrinks"
+                .into(),
+            paper: "the two forms are equivalent (change of coordinates (25)); the paper \
+                    simulates in continuous time"
+                .into(),
+            criterion: Criterion::RatiosWithin {
+                low: 1.7,
+                high: 2.3,
+                count: SAMPLE_TIMES.len() - 1,
+                rule: "first order: each halving of h halves the gap",
+                remark: "the held command is a half-sample delay",
+            },
+        },
+    ]
+}
+
+/// The sample times the sampled loop is compared to the continuous one at (s).
+const SAMPLE_TIMES: [f64; 3] = [1e-3, 5e-4, 2.5e-4];
+
+/// Measures [`claims`] on the run's `trace`, in their order, and the theory figure's
+/// panels.
+fn measure(
+    s: &Scenario,
+    trace: &TimeResponse,
+    model: &ContinuousAec,
+) -> ([Measurement; 5], [PanelPlot; 2]) {
+    let t_end = s.simulation.duration;
+    let omega2 = model.frequency * model.frequency;
+    let theta_end = value_at(trace, "theta_hat", t_end).unwrap_or(f64::NAN);
+    let rel = (theta_end - omega2).abs() / omega2;
+    let theta = Measurement {
+        observation: Observation::Relative {
+            value: theta_end,
+            target: omega2,
+        },
+        ours: format!(
+            "θ̂({t_end} s) = {theta_end:.4} ({:.1} % from ω²)",
+            100.0 * rel
+        ),
+    };
+    let c = model.compensate_after;
+    let before = rms(trace, "error", (c - 1.0).max(0.0), c).unwrap_or(f64::NAN);
+    let after = rms(trace, "error", t_end - 1.0, t_end).unwrap_or(f64::NAN);
+    let ratio = before / after;
+    let error = Measurement {
+        observation: Observation::Value(ratio),
+        ours: format!(
+            "RMS e over [{:.0}, {c}] s = {before:.4} rad/s; over [{:.0}, {t_end}] s = {after:.2e} rad/s; {ratio:.0}× smaller",
+            (c - 1.0).max(0.0),
+            t_end - 1.0
+        ),
+    };
+    let mismatch: Vec<f64> = trace
+        .column("disturbance_estimate")
+        .zip(trace.column("disturbance"))
+        .map(|(a, b)| a.iter().zip(b).map(|(x, y)| x - y).collect())
+        .unwrap_or_default();
+    let t = trace.t();
+    let late: Vec<f64> = t
+        .iter()
+        .zip(&mismatch)
+        .filter(|(tt, _)| **tt >= t_end - 1.0)
+        .map(|(_, m)| *m)
+        .collect();
+    let rms_mismatch = (late.iter().map(|m| m * m).sum::<f64>() / late.len().max(1) as f64).sqrt();
+    let estimate = Measurement {
+        observation: Observation::Relative {
+            value: rms_mismatch,
+            target: model.amplitude,
+        },
+        ours: format!(
+            "RMS(ẑ1 − z1) over the last second = {rms_mismatch:.2e} N m = {:.2} % of Λ = {}",
+            100.0 * rms_mismatch / model.amplitude,
+            model.amplitude
+        ),
+    };
+    // Theorem 1 along a finely integrated continuous trajectory.
+    let steps = (t_end * 20_000.0).round() as usize;
+    let (worst, v0, v_end) = lyapunov_worst_increase(model, t_end, steps);
+    let lyapunov = Measurement {
+        observation: Observation::Value(worst),
+        ours: format!(
+            "continuous loop, RK4 at 50 µs: V(0) = {v0:.3e}, V({t_end} s) = {v_end:.3e}, largest step-to-step increase {:.1e} of V(0)",
+            worst.max(0.0)
+        ),
+    };
+    // The sampled implementation against the continuous loop.
+    let mut q = model.initial_state(0.0, 0.0, 0.0);
+    let mut series_t = Vec::new();
+    let mut series_theta = Vec::new();
+    let mut series_v = Vec::new();
+    let stride = 200;
+    let mut k = 0usize;
+    model.integrate(&mut q, 0.0, t_end, steps, |tt, st| {
+        if k.is_multiple_of(stride) {
+            series_t.push(tt);
+            series_theta.push(st[idx::THETA_HAT]);
+            series_v.push(model.lyapunov(tt, st));
+        }
+        k += 1;
+    });
+    let theta_cont = q[idx::THETA_HAT];
+    // The sampled loop against the continuous one, at each sample time.
+    let gaps: Vec<(f64, f64)> = SAMPLE_TIMES
+        .iter()
+        .filter_map(|&h| {
+            let tr = resampled_run(s, h)?;
+            let th = tr.column("theta_hat")?;
+            let tt = tr.t();
+            let gap = series_t
+                .iter()
+                .zip(&series_theta)
+                .filter_map(|(tc, vc)| {
+                    let k = (tc / h).round() as usize;
+                    (k < tt.len()).then(|| (th[k] - vc).abs())
+                })
+                .fold(0.0, f64::max);
+            Some((h, gap))
+        })
+        .collect();
+    let ratios: Vec<f64> = gaps.windows(2).map(|w| w[0].1 / w[1].1).collect();
+    let order = Measurement {
+        ours: format!(
+            "max over the run of |θ̂_sampled − θ̂_continuous|: {}; ratios {}; θ̂(10 s): sampled at 1 ms {theta_end:.5}, continuous {theta_cont:.5}",
+            gaps.iter()
+                .map(|(h, g)| format!("{g:.2e} at h = {} ms", h * 1e3))
+                .collect::<Vec<_>>()
+                .join(", "),
+            ratios
+                .iter()
+                .map(|r| format!("{r:.2}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+        observation: Observation::Values(ratios),
+    };
+    let sampled_theta = trace
+        .column("theta_hat")
+        .map(<[f64]>::to_vec)
+        .unwrap_or_default();
+    let panels = [
+        PanelPlot {
+            title: "Lyapunov function V along the continuous loop (log scale)".into(),
+            x_label: "t [s]".into(),
+            y_label: "V [-]".into(),
+            series: vec![Series {
+                label: "V(t)".into(),
+                x: series_t.clone(),
+                y: series_v,
+            }],
+            log_x: false,
+            log_y: true,
+        },
+        PanelPlot {
+            title: "θ̂: sampled compensator vs continuous loop".into(),
+            x_label: "t [s]".into(),
+            y_label: "θ̂ [-]".into(),
+            series: vec![
+                Series {
+                    label: "sampled, 1 ms".into(),
+                    x: t.to_vec(),
+                    y: sampled_theta,
+                },
+                Series {
+                    label: "continuous".into(),
+                    x: series_t,
+                    y: series_theta,
+                },
+                Series {
+                    label: "ω²".into(),
+                    x: vec![0.0, t_end],
+                    y: vec![omega2, omega2],
+                },
+            ],
+            log_x: false,
+            log_y: false,
+        },
+    ];
+    ([theta, error, estimate, lyapunov, order], panels)
 }
 
 /// The scenario's AEC run again with sample time `h` (the plant integrated as finely).

@@ -11,6 +11,7 @@
 mod aec_rig;
 mod aec_simulation;
 mod afc;
+pub mod claim;
 mod repetitive;
 mod run;
 
