@@ -70,14 +70,29 @@ impl Controller for Holding {
     fn telemetry(&self, _out: &mut [f64]) {}
 }
 
-/// Row ranges of successive whole revolutions from the first sample at or after `t_on`
-/// (by angle: each range holds the `L` samples of one turn).
+/// Row ranges of successive whole revolutions from the shaft angle at `t_on` (each range
+/// holds the `L` samples of one turn).
+///
+/// The windows are anchored on the angle, not on the first row with `t ≥ t_on`: a switch-in
+/// at `t_on` lands on an angle sample whose time equals `t_on` only to rounding, and a
+/// sample a rounding error early would otherwise shift every window by one sample, so
+/// that each window ended on the next revolution's first sample (one or two revolutions
+/// too many to reject at some speeds).
 pub(crate) fn revolutions(trace: &TimeResponse, t_on: f64) -> Vec<Range<usize>> {
     let t = trace.t();
     let Some(x) = trace.column("position") else {
         return Vec::new();
     };
-    let Some(first) = t.iter().position(|&tt| tt >= t_on) else {
+    let Some(after) = t.iter().position(|&tt| tt >= t_on) else {
+        return Vec::new();
+    };
+    // The angle at t_on, interpolated between the rows around it.
+    let x_on = match after.checked_sub(1) {
+        Some(b) if t[after] > t[b] => x[b] + (x[after] - x[b]) * (t_on - t[b]) / (t[after] - t[b]),
+        _ => x[after],
+    };
+    let tol = 1e-9 * x_on.abs().max(1.0);
+    let Some(first) = (after.saturating_sub(1)..x.len()).find(|&i| x[i] >= x_on - tol) else {
         return Vec::new();
     };
     let x0 = x[first];
@@ -338,6 +353,27 @@ pub(crate) fn cell(
         from_rest,
         from_rest_stop: rest.stop.as_ref().map(|s| s.reason.clone()),
     }
+}
+
+/// Bisection steps for the largest survived fraction of a disturbance.
+const BISECTIONS: usize = 12;
+
+/// The largest fraction in `[0, 1]` of a disturbance for which `survives` holds (1 if the
+/// whole is survived), by [`BISECTIONS`] bisection steps.
+fn largest_fraction(survives: &(dyn Fn(f64) -> bool + Sync)) -> f64 {
+    if survives(1.0) {
+        return 1.0;
+    }
+    let (mut lo, mut hi) = (0.0f64, 1.0f64);
+    for _ in 0..BISECTIONS {
+        let mid = 0.5 * (lo + hi);
+        if survives(mid) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    lo
 }
 
 /// The scenario's first-order plant.
@@ -1349,19 +1385,46 @@ fn fig5_claims(ctx: &mut Ctx<'_>) {
         survives,
     );
     // What the paper must have assumed: the largest fraction of (21) that is survived.
-    let (mut lo, mut hi) = (0.0f64, 1.0f64);
-    if run_scaled(1.0).stop.is_none() {
-        lo = 1.0;
-    } else {
-        for _ in 0..12 {
-            let mid = 0.5 * (lo + hi);
-            if run_scaled(mid).stop.is_none() {
-                lo = mid;
-            } else {
-                hi = mid;
-            }
+    // "Survived" depends on the rule that ends a run, so it is measured under three:
+    // the simulator's stall timeout (the verdict's rule), the rotor getting past the
+    // trough and tracking again by the end of the run with no timeout (the limit of the
+    // stall rule as its timeout grows), and a reversal alone ending the run (assumption A3
+    // read literally, under which a rotor that stops short of the next sample survives).
+    let no_timeout = |scale: f64| -> Simulated {
+        let mut p = plant.clone();
+        p.input_disturbance = switched_at(&plant.input_disturbance, t_on, scale);
+        let mut spec = spec.clone();
+        if let ControllerKind::Repetitive { stall_timeout, .. } = &mut spec.kind {
+            *stall_timeout = f64::INFINITY;
         }
-    }
+        let mut c = spec.kind.build();
+        simulate(&p, &s.reference, s.sensor, c.as_mut(), &s.simulation)
+    };
+    let tracks_again = |r: &Simulated| {
+        r.stop.is_none()
+            && r.trace
+                .column("error")
+                .and_then(|e| e.last())
+                .is_some_and(|e| e.abs() < REJECTED * w)
+    };
+    type Rule<'a> = &'a (dyn Fn(f64) -> bool + Sync);
+    let stall_rule = |x: f64| run_scaled(x).stop.is_none();
+    let through_rule = |x: f64| tracks_again(&no_timeout(x));
+    let reversal_rule = |x: f64| {
+        !no_timeout(x)
+            .stop
+            .is_some_and(|st| matches!(st.reason, StopReason::Reversed { .. }))
+    };
+    let rules: [Rule<'_>; 3] = [&stall_rule, &through_rule, &reversal_rule];
+    let fractions: Vec<f64> = rules
+        .par_iter()
+        .map(|rule| largest_fraction(*rule))
+        .collect();
+    let (lo, lo_through, lo_reversal) = (fractions[0], fractions[1], fractions[2]);
+    let stall_timeout = match &spec.kind {
+        ControllerKind::Repetitive { stall_timeout, .. } => *stall_timeout,
+        _ => f64::NAN,
+    };
     let at_lo = run_scaled(lo);
     let rejected_lo = {
         let tr = &at_lo.trace;
@@ -1374,9 +1437,13 @@ fn fig5_claims(ctx: &mut Ctx<'_>) {
         "Fig. 5 must have been computed without the disturbance (21), or with a fraction of it small enough to survive the first, uncorrected revolution",
         "the figure's disturbance is not stated",
         format!(
-            "largest fraction of (21) survived at {w} rad/s with K2 = 0 (bisection, 12 steps): {:.1} % (trough {:.3} N m against D·ω = {holding} N m); at that fraction the last revolution's max |e| = {} rad/s; without the disturbance the tracking is exact (claim above)",
+            "largest fraction of (21) survived at {w} rad/s with K2 = 0 (bisection, {BISECTIONS} steps), by the rule that ends a run: {:.1} % with the stall timeout of {stall_timeout} s (trough {:.3} N m against D·ω = {holding} N m; the verdict's rule); {:.2} % with no timeout, the rotor past the trough and tracking again (|e| < 1 % of the speed) by t = {} s (the stall rule's limit as its timeout grows); {:.1} % when only a reversal ends the run (A3 read literally: a rotor stopped short of the next sample counts as surviving); at {:.1} % the last revolution's max |e| = {} rad/s; without the disturbance the tracking is exact (claim above)",
             100.0 * lo,
             lo * trough,
+            100.0 * lo_through,
+            s.simulation.duration,
+            100.0 * lo_reversal,
+            100.0 * lo,
             sci(rejected_lo)
         ),
         "the full disturbance is not survived, a smaller fraction is, and the undisturbed run completes",
@@ -1961,5 +2028,27 @@ mod tests {
         assert_eq!(revs[0], 10..46);
         assert!(revs.iter().all(|r| r.len() == 36));
         assert_eq!(revs.len(), 5);
+        // The switch-in sample a rounding error before t_on still starts the first
+        // window: it is the sample at the switch-in's angle.
+        let mut tr = TimeResponse::new(
+            vec![
+                ColumnSpec::new("t", "s", ""),
+                ColumnSpec::new("position", "rad", ""),
+            ],
+            200,
+        );
+        let (dt, dx) = (TAU / 36.0 / 7.0, TAU / 36.0);
+        let t_on = 72.0 * dt;
+        for k in 0..200 {
+            let t = if k == 72 {
+                t_on * (1.0 - 1e-15)
+            } else {
+                k as f64 * dt
+            };
+            tr.push(&[t, k as f64 * dx]);
+        }
+        assert!(tr.t()[72] < t_on);
+        let revs = revolutions(&tr, t_on);
+        assert_eq!(revs[0], 72..108);
     }
 }
