@@ -16,10 +16,9 @@
 
 use anyhow::Context;
 use clap::{Parser, Subcommand};
+use eccentric_reproduce::{ReproduceError, Verdict};
 use eccentric_sim::output::{summary_table, write_outputs};
-use eccentric_sim::reproduce::{Results, ScenarioResult, Verdict, render_markdown, sections_timed};
 use eccentric_sim::scenario::{Scenario, ScenarioError};
-use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
@@ -56,7 +55,7 @@ enum Command {
         /// Output folder (created if needed).
         #[arg(long, short, default_value = "report")]
         out: PathBuf,
-        /// Folder of scenario files [default: ./scenarios, else the repository's].
+        /// Folder of scenario files [default: ./scenarios, in the working directory].
         #[arg(long)]
         scenarios: Option<PathBuf>,
     },
@@ -93,6 +92,16 @@ enum Failure {
 impl From<ScenarioError> for Failure {
     fn from(e: ScenarioError) -> Self {
         Failure::Input(e.to_string())
+    }
+}
+
+impl From<ReproduceError> for Failure {
+    fn from(e: ReproduceError) -> Self {
+        if e.is_input() {
+            Failure::Input(e.to_string())
+        } else {
+            Failure::Other(e.into())
+        }
     }
 }
 
@@ -172,128 +181,34 @@ fn check(files: &[PathBuf]) -> Result<(), Failure> {
     }
 }
 
-fn scenario_dir(given: Option<PathBuf>) -> PathBuf {
-    given.unwrap_or_else(|| {
-        let here = PathBuf::from("scenarios");
-        if here.is_dir() {
-            here
-        } else {
-            Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios")
-        }
-    })
-}
-
 fn reproduce(out: &Path, scenarios: Option<PathBuf>) -> Result<(), Failure> {
-    let dir = scenario_dir(scenarios);
-    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
-        .with_context(|| format!("reading the scenario folder {}", dir.display()))?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
-        .collect();
-    files.sort();
-    if files.is_empty() {
-        return Err(Failure::Input(format!(
-            "no scenario file (*.toml) in {}",
-            dir.display()
-        )));
-    }
-    // Validate everything before running anything.
-    let parsed: Vec<Scenario> = files
-        .iter()
-        .map(|f| Scenario::from_file(f))
-        .collect::<Result<_, _>>()?;
-    let mut names = std::collections::BTreeSet::new();
-    for s in &parsed {
-        if !names.insert(s.name.clone()) {
-            return Err(Failure::Input(format!(
-                "{}: name: scenario name `{}` is used by another file in {}",
-                s.source.display(),
-                s.name,
-                dir.display()
-            )));
-        }
-    }
-    let start = Instant::now();
-    let done: Vec<(Scenario, Vec<eccentric_sim::scenario::Run>, f64)> = parsed
-        .into_par_iter()
-        .map(|s| {
-            let t0 = Instant::now();
-            let runs = s.run();
-            let dt = t0.elapsed().as_secs_f64();
-            (s, runs, dt)
-        })
-        .collect();
-    let ran = start.elapsed().as_secs_f64();
-    let mut results = Results {
-        out_dir: out.to_owned(),
-        ..Default::default()
-    };
-    for (s, runs, dt) in done {
+    let dir = eccentric_reproduce::scenario_dir(scenarios.as_deref())?;
+    let r = eccentric_reproduce::reproduce(&dir, out, |t| {
         println!(
-            "ran {:<28} {} controller(s) in {dt:6.2} s",
-            s.name,
-            runs.len()
+            "ran {:<28} {} controller(s) in {:6.2} s",
+            t.name, t.controllers, t.seconds
         );
-        results.scenarios.insert(
-            s.name.clone(),
-            ScenarioResult {
-                dir: PathBuf::from(&s.name),
-                scenario: s,
-                runs,
-            },
-        );
-    }
-    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
-    // The sections read the runs, not the files: the two proceed side by side.
-    let t_after = Instant::now();
-    let ((written, write_time), timed) = rayon::join(
-        || {
-            let t0 = Instant::now();
-            let w = results
-                .scenarios
-                .par_iter()
-                .map(|(name, r)| {
-                    write_outputs(&r.scenario, &r.runs, &out.join(&r.dir))
-                        .with_context(|| format!("writing the outputs of {name}"))
-                })
-                .collect::<Result<Vec<_>, _>>();
-            (w, t0.elapsed().as_secs_f64())
-        },
-        || sections_timed(&results),
-    );
-    written?;
-    println!("time: scenarios run in {ran:.2} s");
-    println!("time: traces, metrics and figures written in {write_time:.2} s");
-    for (s, dt) in &timed {
-        println!("time: section in {dt:6.2} s: {}", s.title);
-    }
+    })?;
+    println!("time: scenarios run in {:.2} s", r.run_seconds);
     println!(
-        "time: writing and sections together {:.2} s",
-        t_after.elapsed().as_secs_f64()
+        "time: traces, metrics and figures written in {:.2} s",
+        r.write_seconds
     );
-    let secs: Vec<_> = timed.into_iter().map(|(s, _)| s).collect();
-    let md = render_markdown(&secs, &results);
-    let report = out.join("report.md");
-    let tmp = out.join(".report.md.partial");
-    std::fs::write(&tmp, md).with_context(|| format!("writing {}", tmp.display()))?;
-    std::fs::rename(&tmp, &report).with_context(|| format!("writing {}", report.display()))?;
-    let claims: Vec<_> = secs.iter().flat_map(|s| &s.claims).collect();
-    let holds = claims
-        .iter()
-        .filter(|c| c.verdict == Verdict::Holds)
-        .count();
+    for (title, dt) in &r.section_seconds {
+        println!("time: section in {dt:6.2} s: {title}");
+    }
     println!(
         "{} of {} claims hold; report written to {} in {:.1} s",
-        holds,
-        claims.len(),
-        report.display(),
-        start.elapsed().as_secs_f64()
+        r.holds(),
+        r.claims().count(),
+        r.report.display(),
+        r.seconds
     );
-    for c in claims.iter().filter(|c| c.verdict != Verdict::Holds) {
+    for c in r.claims() {
         let v = match &c.verdict {
+            Verdict::Holds => continue,
             Verdict::Fails => "does not hold".to_owned(),
             Verdict::NotMeasured(w) => format!("not measured ({w})"),
-            Verdict::Holds => unreachable!(),
         };
         println!("  {}: {} — {v}", c.source, c.statement);
     }

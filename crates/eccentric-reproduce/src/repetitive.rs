@@ -9,18 +9,18 @@
 
 use super::Collector as Ctx;
 use super::{Figure, Results, Section, figure_path, find_run, report_file, unmeasured};
-use crate::controller::{Controller, Sample, Trigger};
-use crate::design::k1::{ControlPenalty, design_k1};
-use crate::design::k2::{sensitivity, weighted_sensitivity};
-use crate::design::loop_poles::loop_radius;
-use crate::disturbance::{Disturbance, HarmonicSeries};
-use crate::plant::FirstOrderRotor;
-use crate::plot::{PanelPlot, Series};
-use crate::reference::Reference;
-use crate::scenario::{ControllerKind, ControllerSpec, PlantSpec, Scenario};
-use crate::simulate::{Simulated, Simulation, StopReason, simulate, simulate_dense};
-use crate::trace::{ColumnSpec, TimeResponse};
 use eccentric::repetitive::{InnerLoop, IntervalModel, RepetitiveConfig};
+use eccentric_sim::controller::{Controller, Sample, Trigger};
+use eccentric_sim::design::k1::{ControlPenalty, design_k1};
+use eccentric_sim::design::k2::{sensitivity, weighted_sensitivity};
+use eccentric_sim::design::loop_poles::loop_radius;
+use eccentric_sim::disturbance::{Disturbance, HarmonicSeries};
+use eccentric_sim::plant::FirstOrderRotor;
+use eccentric_sim::plot::{PanelPlot, Series};
+use eccentric_sim::reference::Reference;
+use eccentric_sim::scenario::{ControllerKind, ControllerSpec, PlantSpec, Scenario};
+use eccentric_sim::simulate::{Simulated, Simulation, StopReason, simulate, simulate_dense};
+use eccentric_sim::trace::{ColumnSpec, TimeResponse};
 use rayon::prelude::*;
 use std::f64::consts::TAU;
 use std::fmt::Write as _;
@@ -47,6 +47,11 @@ pub(crate) const RUN_REVS: usize = 20;
 /// "Rejected": every later revolution's largest error at the samples below this fraction
 /// of the uncompensated error at that speed.
 const REJECTED: f64 = 0.01;
+
+/// [`REJECTED`] as the report's prose states it ("1 %").
+fn rejected_percent() -> String {
+    format!("{} %", 100.0 * REJECTED)
+}
 
 /// A constant command sampled by angle: the rotor held open loop by the torque `D ω`.
 struct Holding {
@@ -340,6 +345,27 @@ pub(crate) fn cell(
     }
 }
 
+/// Bisection steps for the largest survived fraction of a disturbance.
+const BISECTIONS: usize = 12;
+
+/// The largest fraction in `[0, 1]` of a disturbance for which `survives` holds (1 if the
+/// whole is survived), by [`BISECTIONS`] bisection steps.
+fn largest_fraction(survives: &(dyn Fn(f64) -> bool + Sync)) -> f64 {
+    if survives(1.0) {
+        return 1.0;
+    }
+    let (mut lo, mut hi) = (0.0f64, 1.0f64);
+    for _ in 0..BISECTIONS {
+        let mid = 0.5 * (lo + hi);
+        if survives(mid) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    lo
+}
+
 /// The scenario's first-order plant.
 fn first_order(s: &Scenario) -> Result<&FirstOrderRotor, String> {
     match &s.plant {
@@ -428,7 +454,7 @@ pub(super) fn section(results: &Results) -> Section {
         claims: Vec::new(),
         figures: Vec::new(),
         notes: vec![
-            "Δθ = 2π/L = 2π/36 = 0.1745 rad: the printed 0.008727 rad is not 2π/36 (papers/NOTES.md); with the disturbance (21) of period 2π, L = 36 samples a revolution means 2π/36.".into(),
+            "Δθ = 2π/L = 2π/36 = 0.1745 rad: the printed 0.008727 rad is not 2π/36 (docs/errata.md#rep-1); with the disturbance (21) of period 2π, L = 36 samples a revolution means 2π/36.".into(),
             "Eq. (23) is implemented with the A the print drops: u_i = (ũ_i − e^{−10Δθ/ω_i} ω_i)/(1 − e^{−10Δθ/ω_i}), the instance of eq. (7) for A = −10, B = 10, Ψ = 1; the interval is predicted as Δθ/ω_i (eq. (23)'s approximation, `interval = \"held_speed\"`).".into(),
             "λ is the one-sample delay (λ = z⁻¹). The outer loop is eq. (11) with N = λ, X = λ^{L−1}, Y' = 1, implemented as a disturbance observer d̂_i = ω_i − ũ_{i−1} and a memory m_i = m_{i−L} + (K1 r)_i − ω_{i−L+1}, ũ_i = m_i − (K2 d̂)_i, which is (11) exactly (tested against a polynomial implementation).".into(),
             "The linear design of the paper's reference [1] is the same outer loop over eq. (7) with its factors frozen at the standard speed 20 rad/s: the ZOH model linearised at that speed.".into(),
@@ -476,7 +502,7 @@ fn design_claims(ctx: &mut Ctx<'_>) {
         p.initial_velocity = 10.0;
         let mut sim = res.scenario.simulation;
         sim.duration = 1.5;
-        sim.integrator = crate::ode::Integrator::Rk4 { substeps: 40 };
+        sim.integrator = eccentric_sim::ode::Integrator::Rk4 { substeps: 40 };
         let mut c = exact.kind.build();
         let r = simulate(
             &p,
@@ -537,7 +563,8 @@ fn design_claims(ctx: &mut Ctx<'_>) {
     // K2 with W̃ = 1.
     let src = "Sec. 3.2.2, eq. (19); Sec. 4";
     let st = "with W̃ = 1, min ‖W̃(1 − λK2)‖∞ over stable K2 is 1, at K2 = 0";
-    let pa = "W̃ = 1 used (value not printed; 1 by the maximum modulus principle, NOTES.md)";
+    let pa =
+        "W̃ = 1 used (value not printed; 1 by the maximum modulus principle, docs/errata.md#rep-4)";
     match find_run(ctx.results, FIG2, "nonlinear").and_then(|(res, _)| {
         let c = res
             .scenario
@@ -822,7 +849,14 @@ fn fig2_claims(ctx: &mut Ctx<'_>) {
             last,
         });
     }
-    let mut all_ok = !level_rows.is_empty();
+    if level_rows.is_empty() {
+        ctx.claims.push(unmeasured(
+            "Sec. 4, Fig. 2",
+            "the disturbance (21) is rejected at each speed",
+            "rejected at each speed (figure)",
+            "no speed level lasts three revolutions after the switch-in".into(),
+        ));
+    }
     for Level {
         w,
         start,
@@ -839,11 +873,9 @@ fn fig2_claims(ctx: &mut Ctx<'_>) {
                 "rejected",
                 "the uncompensated rotor stalls at this speed".into(),
             ));
-            all_ok = false;
             continue;
         };
         let ratio = residual / u_s;
-        all_ok &= ratio < REJECTED;
         ctx.claim(
             "Sec. 4, Fig. 2",
             &format!("the disturbance (21) is rejected at {w} rad/s"),
@@ -855,11 +887,13 @@ fn fig2_claims(ctx: &mut Ctx<'_>) {
                 ratio,
                 u_s
             ),
-            "after two revolutions below 1 % of the uncompensated error at that speed",
+            &format!(
+                "after two revolutions below {} of the uncompensated error at that speed",
+                rejected_percent()
+            ),
             ratio < REJECTED,
         );
     }
-    let _ = all_ok;
     // Between the samples.
     if !level_rows.is_empty() {
         let mut ok = true;
@@ -1237,15 +1271,9 @@ fn fig4_claims(ctx: &mut Ctx<'_>) {
     let tr = &nl.result.trace;
     let e = tr.column("error").unwrap_or(&[]);
     let revs = revolutions(tr, t_on);
-    let residual = if revs.len() >= 3 {
-        max_abs(e, revs[2].start..revs.last().map_or(0, |r| r.end))
-    } else {
-        f64::NAN
-    };
     let per_rev: Vec<f64> = revs.iter().map(|r| max_abs(e, r.clone())).collect();
     let threshold = unc.map_or(f64::NAN, |u| REJECTED * u.0);
     let from = (0..per_rev.len()).find(|&n| per_rev[n..].iter().all(|&x| x < threshold));
-    let _ = residual;
     ctx.claim(
         "Sec. 4, Fig. 4 (the nonlinear design)",
         &format!("the nonlinear design tracks {w} rad/s stably and rejects (21) there"),
@@ -1257,7 +1285,10 @@ fn fig4_claims(ctx: &mut Ctx<'_>) {
             unc.map_or("—".into(), |u| format!("{:.3}", u.0)),
             from.map_or("—".into(), |n| (n + 1).to_string())
         ),
-        "completes, and the error at the samples falls below 1 % of the uncompensated error and stays there",
+        &format!(
+            "completes, and the error at the samples falls below {} of the uncompensated error and stays there",
+            rejected_percent()
+        ),
         nl.result.stop.is_none() && from.is_some(),
     );
     ctx.figures.push(Figure {
@@ -1348,19 +1379,46 @@ fn fig5_claims(ctx: &mut Ctx<'_>) {
         survives,
     );
     // What the paper must have assumed: the largest fraction of (21) that is survived.
-    let (mut lo, mut hi) = (0.0f64, 1.0f64);
-    if run_scaled(1.0).stop.is_none() {
-        lo = 1.0;
-    } else {
-        for _ in 0..12 {
-            let mid = 0.5 * (lo + hi);
-            if run_scaled(mid).stop.is_none() {
-                lo = mid;
-            } else {
-                hi = mid;
-            }
+    // "Survived" depends on the rule that ends a run, so it is measured under three:
+    // the simulator's stall timeout (the verdict's rule), the rotor getting past the
+    // trough and tracking again by the end of the run with no timeout (the limit of the
+    // stall rule as its timeout grows), and a reversal alone ending the run (assumption A3
+    // read literally, under which a rotor that stops short of the next sample survives).
+    let no_timeout = |scale: f64| -> Simulated {
+        let mut p = plant.clone();
+        p.input_disturbance = switched_at(&plant.input_disturbance, t_on, scale);
+        let mut spec = spec.clone();
+        if let ControllerKind::Repetitive { stall_timeout, .. } = &mut spec.kind {
+            *stall_timeout = f64::INFINITY;
         }
-    }
+        let mut c = spec.kind.build();
+        simulate(&p, &s.reference, s.sensor, c.as_mut(), &s.simulation)
+    };
+    let tracks_again = |r: &Simulated| {
+        r.stop.is_none()
+            && r.trace
+                .column("error")
+                .and_then(|e| e.last())
+                .is_some_and(|e| e.abs() < REJECTED * w)
+    };
+    type Rule<'a> = &'a (dyn Fn(f64) -> bool + Sync);
+    let stall_rule = |x: f64| run_scaled(x).stop.is_none();
+    let through_rule = |x: f64| tracks_again(&no_timeout(x));
+    let reversal_rule = |x: f64| {
+        !no_timeout(x)
+            .stop
+            .is_some_and(|st| matches!(st.reason, StopReason::Reversed { .. }))
+    };
+    let rules: [Rule<'_>; 3] = [&stall_rule, &through_rule, &reversal_rule];
+    let fractions: Vec<f64> = rules
+        .par_iter()
+        .map(|rule| largest_fraction(*rule))
+        .collect();
+    let (lo, lo_through, lo_reversal) = (fractions[0], fractions[1], fractions[2]);
+    let stall_timeout = match &spec.kind {
+        ControllerKind::Repetitive { stall_timeout, .. } => *stall_timeout,
+        _ => f64::NAN,
+    };
     let at_lo = run_scaled(lo);
     let rejected_lo = {
         let tr = &at_lo.trace;
@@ -1373,9 +1431,13 @@ fn fig5_claims(ctx: &mut Ctx<'_>) {
         "Fig. 5 must have been computed without the disturbance (21), or with a fraction of it small enough to survive the first, uncorrected revolution",
         "the figure's disturbance is not stated",
         format!(
-            "largest fraction of (21) survived at {w} rad/s with K2 = 0 (bisection, 12 steps): {:.1} % (trough {:.3} N m against D·ω = {holding} N m); at that fraction the last revolution's max |e| = {} rad/s; without the disturbance the tracking is exact (claim above)",
+            "largest fraction of (21) survived at {w} rad/s with K2 = 0 (bisection, {BISECTIONS} steps), by the rule that ends a run: {:.1} % with the stall timeout of {stall_timeout} s (trough {:.3} N m against D·ω = {holding} N m; the verdict's rule); {:.2} % with no timeout, the rotor past the trough and tracking again (|e| < 1 % of the speed) by t = {} s (the stall rule's limit as its timeout grows); {:.1} % when only a reversal ends the run (A3 read literally: a rotor stopped short of the next sample counts as surviving); at {:.1} % the last revolution's max |e| = {} rad/s; without the disturbance the tracking is exact (claim above)",
             100.0 * lo,
             lo * trough,
+            100.0 * lo_through,
+            s.simulation.duration,
+            100.0 * lo_reversal,
+            100.0 * lo,
             sci(rejected_lo)
         ),
         "the full disturbance is not survived, a smaller fraction is, and the undisturbed run completes",
@@ -1399,7 +1461,10 @@ fn fig5_claims(ctx: &mut Ctx<'_>) {
                     r.result.stop.as_ref().map_or("completes".to_string(), |s| s.reason.to_string()),
                     per.iter().map(|x| sci(*x)).collect::<Vec<_>>().join(", ")
                 ),
-                "completes, last revolution below 1 % of the speed (the uncompensated rotor stalls: its error is the whole speed)",
+                &format!(
+                    "completes, last revolution below {} of the speed (the uncompensated rotor stalls: its error is the whole speed)",
+                    rejected_percent()
+                ),
                 ok,
             );
             Some(r.result.trace.clone())
@@ -1502,9 +1567,9 @@ fn table_claims(ctx: &mut Ctx<'_>) {
                 with_exact_interval(&nl)?,
             ),
         ];
-        Ok((plant, designs, r2.scenario.simulation, r4, nl))
+        Ok((plant, designs, r2.scenario.simulation, nl))
     })();
-    let (plant, designs, sim, r4, nl) = match result {
+    let (plant, designs, sim, nl) = match result {
         Ok(v) => v,
         Err(why) => {
             ctx.claims.push(unmeasured(
@@ -1782,7 +1847,6 @@ fn table_claims(ctx: &mut Ctx<'_>) {
         range(&rej_exact),
         range(&rej)
     ));
-    let _ = r4;
     ctx.notes.push(md);
 
     // Figure.

@@ -11,9 +11,15 @@
 mod aec_rig;
 mod aec_simulation;
 mod afc;
+pub mod claim;
 mod repetitive;
+mod run;
 
-use crate::scenario::{Run, Scenario};
+pub use run::{
+    DEFAULT_SCENARIO_DIR, ReproduceError, Reproduction, ScenarioTiming, reproduce, scenario_dir,
+};
+
+use eccentric_sim::scenario::{Run, Scenario};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -167,7 +173,7 @@ impl Collector<'_> {
         file: &str,
         title: &str,
         caption: &str,
-        panels: &[crate::plot::PanelPlot],
+        panels: &[eccentric_sim::plot::PanelPlot],
         columns: usize,
     ) {
         match draw_figure(self.results, file, title, caption, panels, columns) {
@@ -184,11 +190,11 @@ pub(crate) fn draw_figure(
     file: &str,
     title: &str,
     caption: &str,
-    panels: &[crate::plot::PanelPlot],
+    panels: &[eccentric_sim::plot::PanelPlot],
     columns: usize,
 ) -> Result<Figure, String> {
     let (abs, rel) = report_file(results, file);
-    crate::plot::write_png(&abs, title, panels, columns)
+    eccentric_sim::plot::write_png(&abs, title, panels, columns)
         .map(|()| Figure {
             caption: caption.into(),
             path: rel,

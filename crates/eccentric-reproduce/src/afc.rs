@@ -2,17 +2,17 @@
 
 use super::Collector as Out;
 use super::{Claim, Measured, Results, ScenarioResult, Section, Verdict, unmeasured};
-use crate::afc_theory::ContinuousAfc;
-use crate::controller::{AfcForm, AfcSpec, Discretization};
-use crate::disturbance::{Disturbance, FrequencyProfile};
-use crate::lti::{Polynomial, TransferFunction};
-use crate::metrics::rms;
-use crate::ode::Integrator;
-use crate::plant::{LtiPlant, Mass};
-use crate::plot::{PanelPlot, Series};
-use crate::scenario::{ControllerKind, LtiModel, PlantSpec, Run, Scenario};
-use crate::simulate::{Simulated, Simulation, simulate};
-use crate::trace::TimeResponse;
+use eccentric_sim::afc_theory::ContinuousAfc;
+use eccentric_sim::controller::{AfcForm, AfcSpec, Discretization};
+use eccentric_sim::disturbance::{Disturbance, FrequencyProfile};
+use eccentric_sim::lti::{Polynomial, TransferFunction};
+use eccentric_sim::metrics::rms;
+use eccentric_sim::ode::Integrator;
+use eccentric_sim::plant::{LtiPlant, Mass};
+use eccentric_sim::plot::{PanelPlot, Series};
+use eccentric_sim::scenario::{ControllerKind, LtiModel, PlantSpec, Run, Scenario};
+use eccentric_sim::simulate::{Simulated, Simulation, simulate};
+use eccentric_sim::trace::TimeResponse;
 use rayon::prelude::*;
 
 const FIG11: &str = "afc-fig11";
@@ -207,7 +207,7 @@ pub(super) fn section(results: &Results) -> Section {
         claims: Vec::new(),
         figures: Vec::new(),
         notes: vec![
-            "Not printed in the paper, chosen here (NOTES.md): the frequency profile \
+            "Not printed in the paper, chosen here (docs/errata.md#afc-3): the frequency profile \
              ω_d(t) = 18 − 15 cos(2πt / 5 s), sweeping 3 → 33 → 3 rad/s every 5 s, and the \
              disturbance force d(t) = cos(α_d(t) − 1) on the second mass, α_d = ∫ω_d dt in \
              closed form. The late window is [20, 30] s: two sweep periods."
@@ -228,7 +228,7 @@ pub(super) fn section(results: &Results) -> Section {
              Lemma 1 true in discrete time at any g h (see `eccentric::afc`)."
                 .into(),
             "The pseudo-gradient of [4] is not printed: it is implemented as the plain \
-             filtered-regressor gradient dθ/dt = −g w_F y (NOTES.md), discretised exactly \
+             filtered-regressor gradient dθ/dt = −g w_F y (docs/errata.md#afc-4), discretised exactly \
              like the augmented error law."
                 .into(),
         ],
@@ -937,7 +937,7 @@ fn fig12_claims(out: &mut Out<'_>, res: &ScenarioResult, fig11: Option<&Scenario
         if let Some(Ok(t)) = fig11.map(|r| completed(r, "open_loop")) {
             return late_rms(t, w);
         }
-        let mut c = crate::controller::OpenLoop;
+        let mut c = eccentric_sim::controller::OpenLoop;
         let r = simulate(
             s.plant.plant(),
             &s.reference,
