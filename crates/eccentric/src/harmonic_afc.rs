@@ -183,10 +183,26 @@
 //! ## Projection
 //!
 //! Each `|ĉ_k|` is held within [`HarmonicAfcParams::amplitude_limit`] (the classic
-//! parameter projection of adaptive control), and an update that would not be finite is
-//! dropped, so the command stays finite for any finite input.
+//! parameter projection of adaptive control). Projection onto a disc containing `ĉ_k*` is
+//! non-expansive, `|Proj(ĉ) − ĉ*| ≤ |ĉ − ĉ*|`, so the averaged contraction above holds
+//! through it whenever `|ĉ_k*| ≤ limit`.
+//!
+//! ## Bad measurements
+//!
+//! The steps of [`crate::fault`], before the inner compensator runs: a sample whose
+//! measured velocity is not finite or implausible by the configured [`Plausibility`]
+//! ([`HarmonicAfcConfig::with_plausibility`]; by default only NaN and ±∞ are refused), or
+//! whose angle or setpoint is not finite, is refused as a whole — no coefficient moves, the
+//! inner compensator is not updated, the last command is held, and
+//! [`HarmonicAfcState::fault`] counts it. So is a sample whose coefficients or feedforward
+//! would not be finite ([`FaultKind::Result`]; before, such an order's update was dropped
+//! alone and the others kept). Without a check, an encoder glitch of `Δv` moves each
+//! coefficient by at most `μ |Δv| / |G_k|` in one sample, which the averaged dynamics then
+//! forget at the rate `λ`; with a rate bound it is refused. A refused sample teaches the
+//! coefficients nothing, so the time of a fault is simply lost to the adaptation.
 
 use crate::compensator::{Compensator, Signal, Trigger, VelocityInput};
+use crate::fault::{FaultKind, FaultState, Plausibility, all_finite, fault_signals};
 use crate::filter::{StateSpaceFilter, StateSpaceParams};
 use crate::validate::{non_negative, positive};
 use crate::{ConfigError, Float, Mode};
@@ -442,6 +458,7 @@ pub struct HarmonicAfcConfig<C, T, const M: usize> {
     count: usize,
     /// `δ²` of the regularised inverse.
     delta2: T,
+    plausibility: Plausibility<T>,
 }
 
 /// The state: the inner compensator's, the coefficients, and the last sample's values.
@@ -458,6 +475,11 @@ pub struct HarmonicAfcState<S, T, const M: usize> {
     pub error: T,
     /// The adaptation rate `g_eff` of the last sample (s⁻¹).
     pub rate: T,
+    /// The last command returned, held when a sample is refused (N m).
+    pub command: T,
+    /// Samples refused by the AFC (see [`crate::fault`]); the inner compensator keeps its
+    /// own record.
+    pub fault: FaultState<T>,
 }
 
 impl<S, T: Float, const M: usize> HarmonicAfcState<S, T, M> {
@@ -469,6 +491,8 @@ impl<S, T: Float, const M: usize> HarmonicAfcState<S, T, M> {
             feedforward: T::zero(),
             error: T::zero(),
             rate: T::zero(),
+            command: T::zero(),
+            fault: FaultState::new(),
         }
     }
 }
@@ -479,11 +503,16 @@ pub const HARMONIC_AFC_COEFFICIENT_SIGNALS: [Signal; 2] = [
     Signal::new("b", "N m", "sine coefficient b_k"),
 ];
 
+/// The AFC's fault record, named apart from the inner compensator's.
+pub const AFC_FAULT_SIGNALS: [Signal; 2] = fault_signals("afc_fault", "afc_faults");
+
 /// The other signals, reported after the coefficients and before the inner compensator's.
-pub const HARMONIC_AFC_SIGNALS: [Signal; 3] = [
+pub const HARMONIC_AFC_SIGNALS: [Signal; 5] = [
     Signal::new("afc_feedforward", "N m", "AFC feedforward"),
     Signal::new("afc_error", "rad/s", "error y adapted on"),
     Signal::new("afc_rate", "1/s", "adaptation rate g_eff"),
+    AFC_FAULT_SIGNALS[0],
+    AFC_FAULT_SIGNALS[1],
 ];
 
 impl<C, T, const M: usize> HarmonicAfcConfig<C, T, M>
@@ -561,7 +590,22 @@ where
             orders: list,
             count: orders.len(),
             delta2: delta * delta,
+            plausibility: Plausibility::finite_only(),
         })
+    }
+
+    /// This configuration with the measured velocity checked by `plausibility` (range in
+    /// rad/s, rate in rad/s²; see [`crate::fault`]) before anything is updated.
+    pub fn with_plausibility(self, plausibility: Plausibility<T>) -> Self {
+        Self {
+            plausibility,
+            ..self
+        }
+    }
+
+    /// The plausibility check of the measured velocity.
+    pub fn plausibility(&self) -> &Plausibility<T> {
+        &self.plausibility
     }
 }
 
@@ -639,8 +683,18 @@ where
     type State = HarmonicAfcState<C::State, T, M>;
 
     fn update(&self, state: &mut Self::State, input: VelocityInput<T>) -> T {
-        let u = self.inner.update(&mut state.inner, input);
         let m = input.measurement;
+        let h = self.params.model.sample_time;
+        let sp = input.setpoint;
+        let refused = if !all_finite([m.position, sp.velocity, sp.acceleration]) {
+            Some(FaultKind::NotFinite)
+        } else {
+            self.plausibility.check(&state.fault, m.velocity, h)
+        };
+        if let Some(kind) = refused {
+            state.fault.reject(kind, h);
+            return state.command;
+        }
         let y = m.velocity - input.setpoint.velocity;
         let g = self.rate(m.velocity);
         let mu = -(-g * self.params.model.sample_time).exp_m1();
@@ -654,9 +708,11 @@ where
         let unit_half = Complex::new(ch, sh);
         let limit = self.params.amplitude_limit;
         let mut feedforward = T::zero();
+        // Computed aside, committed only if all of it is finite.
+        let mut coefficients = state.coefficients;
         for (&k, coefficient) in self.orders[..self.count]
             .iter()
-            .zip(state.coefficients.iter_mut())
+            .zip(coefficients.iter_mut())
         {
             let kt = T::of(f64::from(k));
             let omega = kt * m.velocity;
@@ -672,16 +728,30 @@ where
             if norm2 > limit * limit {
                 new = new.scale(limit / norm2.sqrt());
             }
-            if !(new.re.is_finite() && new.im.is_finite()) {
-                new = old;
-            }
             *coefficient = [new.re, -new.im];
             feedforward = feedforward - (new * hold * rotation).re;
         }
+        let finite = coefficients[..self.count]
+            .iter()
+            .all(|&[a, b]| all_finite([a, b]));
+        if !(finite && all_finite([feedforward, y])) {
+            state.fault.reject(FaultKind::Result, h);
+            return state.command;
+        }
+        let u = self.inner.update(&mut state.inner, input);
+        let command = u + feedforward;
+        if !command.is_finite() {
+            // Only an inner compensator that returned a non-finite command gets here.
+            state.fault.reject(FaultKind::Result, h);
+            return state.command;
+        }
+        state.coefficients = coefficients;
         state.error = y;
         state.rate = g;
         state.feedforward = feedforward;
-        u + feedforward
+        state.command = command;
+        state.fault.accept(m.velocity);
+        command
     }
 
     fn trigger(&self) -> Trigger<T> {
@@ -700,6 +770,8 @@ where
         sink(&HARMONIC_AFC_SIGNALS[0], state.feedforward);
         sink(&HARMONIC_AFC_SIGNALS[1], state.error);
         sink(&HARMONIC_AFC_SIGNALS[2], state.rate);
+        sink(&HARMONIC_AFC_SIGNALS[3], state.fault.flag());
+        sink(&HARMONIC_AFC_SIGNALS[4], state.fault.count_value());
         self.inner.telemetry(&state.inner, sink);
     }
 }

@@ -75,6 +75,21 @@
 //! which at order `k` leaves `2 |sin(k δ/2)|` of the amplitude (more than the disturbance
 //! itself once `k δ > π/3`).
 //!
+//! ## Bad measurements
+//!
+//! The table has no memory, but it reads the measured angle (and, with a lead, the
+//! velocity): a NaN angle would read an arbitrary entry, and a glitch a wrong one. The
+//! composition therefore runs the steps of [`crate::fault`] before its inner compensator:
+//! a sample whose angle or velocity is not finite, or whose velocity is implausible by the
+//! configured [`Plausibility`] ([`LookupTableConfig::with_plausibility`]; by default only
+//! NaN and ±∞ are refused), is refused as a whole — the inner compensator is not updated,
+//! the last command (inner command plus table value) is held, and
+//! [`LookupTableState::fault`] counts it. A command that would not be finite (an inner
+//! compensator that returned one) is not passed on either: the last command is held
+//! ([`FaultKind::Result`]). The
+//! next plausible sample is processed normally: the table returns to normal at once (it
+//! keeps nothing), the inner compensator as its own module says.
+//!
 //! ## Validation
 //!
 //! [`LookupTable::new`] refuses an empty table, one of more than `2^24` entries (beyond
@@ -83,6 +98,7 @@
 //! non-finite `lead`.
 
 use crate::compensator::{Compensator, Signal, Trigger, VelocityInput};
+use crate::fault::{FaultKind, FaultState, Plausibility, all_finite, fault_signals};
 use crate::validate::{finite, non_negative, positive};
 use crate::{ConfigError, Float, Mode};
 
@@ -294,6 +310,7 @@ fn floor<T: Float>(u: T) -> Option<i64> {
 pub struct LookupTableConfig<C, B, T> {
     inner: C,
     table: LookupTable<B, T>,
+    plausibility: Plausibility<T>,
 }
 
 /// The state: the inner compensator's, and the last read for telemetry.
@@ -305,6 +322,11 @@ pub struct LookupTableState<S, T> {
     pub table_value: T,
     /// The entry read at the last sample.
     pub bin: usize,
+    /// The last command returned, held when a sample is refused (N m).
+    pub last_command: T,
+    /// Samples refused by the composition (see [`crate::fault`]); the inner compensator
+    /// keeps its own record.
+    pub fault: FaultState<T>,
 }
 
 impl<S, T: Float> LookupTableState<S, T> {
@@ -314,18 +336,25 @@ impl<S, T: Float> LookupTableState<S, T> {
             inner,
             table_value: T::zero(),
             bin: 0,
+            last_command: T::zero(),
+            fault: FaultState::new(),
         }
     }
 }
 
+/// The composition's fault record, named apart from the inner compensator's.
+pub const TABLE_FAULT_SIGNALS: [Signal; 2] = fault_signals("table_fault", "table_faults");
+
 /// The table's telemetry, reported before the inner compensator's.
-pub const LOOKUP_TABLE_SIGNALS: [Signal; 2] = [
+pub const LOOKUP_TABLE_SIGNALS: [Signal; 4] = [
     Signal::new(
         "table_value",
         "N m",
         "table value t(x) added to the command",
     ),
     Signal::new("table_bin", "-", "table entry read"),
+    TABLE_FAULT_SIGNALS[0],
+    TABLE_FAULT_SIGNALS[1],
 ];
 
 impl<C, B, T> LookupTableConfig<C, B, T>
@@ -336,7 +365,35 @@ where
 {
     /// Adds a validated table to an inner compensator.
     pub fn new(inner: C, table: LookupTable<B, T>) -> Self {
-        Self { inner, table }
+        Self {
+            inner,
+            table,
+            plausibility: Plausibility::finite_only(),
+        }
+    }
+
+    /// This composition with the measured velocity checked by `plausibility` (range in
+    /// rad/s, rate in rad/s²; see [`crate::fault`]) before the inner compensator runs. A
+    /// rate bound needs the time between samples: it is refused (field `max_rate`) over an
+    /// inner compensator triggered by angle.
+    pub fn with_plausibility(self, plausibility: Plausibility<T>) -> Result<Self, ConfigError> {
+        if plausibility.params().max_rate < T::infinity()
+            && !matches!(self.inner.trigger(), Trigger::Period(_))
+        {
+            return Err(ConfigError::OutOfRange {
+                field: "max_rate",
+                reason: "a rate bound needs an inner compensator sampled in time",
+            });
+        }
+        Ok(Self {
+            plausibility,
+            ..self
+        })
+    }
+
+    /// The plausibility check of the measured velocity.
+    pub fn plausibility(&self) -> &Plausibility<T> {
+        &self.plausibility
     }
 
     /// The inner compensator.
@@ -360,12 +417,36 @@ where
     type State = LookupTableState<C::State, T>;
 
     fn update(&self, state: &mut Self::State, input: VelocityInput<T>) -> T {
-        let u = self.inner.update(&mut state.inner, input);
         let m = input.measurement;
+        // Time since the last sample, for the rate check (only over a periodic inner
+        // compensator, see `with_plausibility`).
+        let h = match self.inner.trigger() {
+            Trigger::Period(h) => h,
+            Trigger::Angle(_) => T::zero(),
+        };
+        let refused = if !all_finite([m.position]) {
+            Some(FaultKind::NotFinite)
+        } else {
+            self.plausibility.check(&state.fault, m.velocity, h)
+        };
+        if let Some(kind) = refused {
+            state.fault.reject(kind, h);
+            return state.last_command;
+        }
+        // The entries are finite, so only an inner compensator without its own check can
+        // make the sum non-finite; its state is its own business, the command is held.
+        let u = self.inner.update(&mut state.inner, input);
         let r = self.table.read(m.position, m.velocity);
+        let command = u + r.value;
+        if !command.is_finite() {
+            state.fault.reject(FaultKind::Result, h);
+            return state.last_command;
+        }
         state.table_value = r.value;
         state.bin = r.bin;
-        u + r.value
+        state.last_command = command;
+        state.fault.accept(m.velocity);
+        command
     }
 
     fn trigger(&self) -> Trigger<T> {
@@ -379,6 +460,8 @@ where
     fn telemetry(&self, state: &Self::State, sink: &mut dyn FnMut(&Signal, T)) {
         sink(&LOOKUP_TABLE_SIGNALS[0], state.table_value);
         sink(&LOOKUP_TABLE_SIGNALS[1], T::of(state.bin as f64));
+        sink(&LOOKUP_TABLE_SIGNALS[2], state.fault.flag());
+        sink(&LOOKUP_TABLE_SIGNALS[3], state.fault.count_value());
         self.inner.telemetry(&state.inner, sink);
     }
 }
@@ -631,6 +714,8 @@ mod tests {
             [
                 "table_value",
                 "table_bin",
+                "table_fault",
+                "table_faults",
                 "integral",
                 "saturated",
                 "fault",
@@ -639,7 +724,7 @@ mod tests {
         );
         assert_eq!(signals[0].1, s.table_value);
         assert_eq!(signals[1].1, s.bin as f64);
-        assert_eq!(signals[2].1, s.inner.integral);
+        assert_eq!(signals[4].1, s.inner.integral);
         assert_eq!(c.trigger(), Trigger::Period(H));
     }
 
@@ -759,5 +844,173 @@ mod tests {
                 prop_assert!(s.table_value.abs() <= 1.0);
             }
         }
+    }
+
+    /// The composition of the robustness tests on the AEC paper's rigid plant
+    /// (`d = 0.1 cos(0.2 x)`): a PI and a 360-entry table of `−d` over its period `10π`,
+    /// with the robust speed check on both, or with the defaults.
+    fn robust<T: Float>(checked: bool) -> LookupTableConfig<PiConfig<T>, Vec<T>, T> {
+        let period = 10.0 * core::f64::consts::PI;
+        let entries = (0..360)
+            .map(|i| T::of(-0.1 * (0.2 * i as f64 * period / 360.0).cos()))
+            .collect();
+        let t = LookupTable::new(
+            entries,
+            LookupTableParams {
+                period: T::of(period),
+                ..LookupTableParams::firmware(Interpolation::Linear)
+            },
+        )
+        .unwrap();
+        if checked {
+            let pi = pi::<T>().with_plausibility(testing::robust_speed_check());
+            LookupTableConfig::new(pi, t)
+                .with_plausibility(testing::robust_speed_check())
+                .unwrap()
+        } else {
+            LookupTableConfig::new(pi::<T>(), t)
+        }
+    }
+
+    /// Closed loop through [`testing::fault_recovery`], the corruption applied to the
+    /// measured velocity, to the angle, or to both.
+    fn recovery<T: Float>(
+        checked: bool,
+        target: usize,
+        first: usize,
+        faults: &[testing::Corruption],
+    ) -> testing::Recovery {
+        use testing::{RigidPlant, corrupt_velocity, fault_recovery};
+        fault_recovery(
+            &robust::<T>(checked),
+            LookupTableState::new(PiState::default()),
+            RigidPlant::new(),
+            |p, k| p.input(k),
+            move |input: VelocityInput<T>, c: testing::Corruption, before: VelocityInput<T>| {
+                let mut out = input;
+                if target != 1 {
+                    out = corrupt_velocity(out, c, before);
+                }
+                if target != 0 {
+                    out.measurement.position = T::of(c.apply(
+                        input.measurement.position.as_f64(),
+                        before.measurement.position.as_f64(),
+                    ));
+                }
+                out
+            },
+            |p, u| p.advance(u),
+            3000,
+            first,
+            faults,
+        )
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(24))]
+        /// Any reading of the angle and the velocity, f32 and f64, default and robust:
+        /// every command is finite (a NaN angle used to read an arbitrary entry, a NaN
+        /// velocity with a lead the same).
+        #[test]
+        fn every_command_is_finite(
+            (first, faults) in testing::burst(500..1500, 80, testing::anything()),
+            target in 0usize..3,
+        ) {
+            for checked in [false, true] {
+                for r in [
+                    recovery::<f64>(checked, target, first, &faults),
+                    recovery::<f32>(checked, target, first, &faults),
+                ] {
+                    prop_assert!(r.finite, "{checked}: {r:?}");
+                }
+            }
+        }
+
+        /// Faults the check tells and errors it cannot, on the velocity: back within 1 %
+        /// of the fault-free command within 0.3 s (the PI's own bound), f32 and f64.
+        #[test]
+        fn recovers_from_any_fault_burst(
+            (first, faults) in testing::burst(
+                1000..2000, 20, testing::recoverable(6.3, 100.0, 0.25)),
+        ) {
+            for r in [
+                recovery::<f64>(true, 0, first, &faults),
+                recovery::<f32>(true, 0, first, &faults),
+            ] {
+                prop_assert!(r.finite && r.recovery <= 300, "{r:?}");
+            }
+        }
+
+        /// A burst of non-finite angles: refused, held, and the run returns to the
+        /// fault-free one.
+        #[test]
+        fn recovers_from_non_finite_angles(
+            (first, faults) in testing::burst(1000..2000, 20, prop_oneof![
+                Just(testing::Corruption::Nan),
+                any::<bool>().prop_map(testing::Corruption::Infinite),
+            ]),
+        ) {
+            for r in [
+                recovery::<f64>(true, 1, first, &faults),
+                recovery::<f32>(true, 1, first, &faults),
+            ] {
+                prop_assert!(r.finite && r.recovery <= 300, "{r:?}");
+            }
+        }
+    }
+
+    /// One NaN angle and one NaN velocity: the whole composition holds its command, the
+    /// inner PI is not updated, the record counts both, and the next sample is normal.
+    #[test]
+    fn a_non_finite_angle_or_velocity_is_refused_and_the_command_held() {
+        for lead in [0.0, H / 2.0] {
+            let t = LookupTable::new(
+                sampled::<f64>(1024),
+                LookupTableParams {
+                    lead,
+                    ..LookupTableParams::firmware(Interpolation::Linear)
+                },
+            )
+            .unwrap();
+            let c = LookupTableConfig::new(pi::<f64>(), t);
+            let mut s = LookupTableState::new(PiState::default());
+            let u1 = c.update(&mut s, input(0.3, 10.0, 10.5));
+            let before = s;
+            assert_eq!(c.update(&mut s, input(f64::NAN, 10.0, 10.5)), u1);
+            assert_eq!(c.update(&mut s, input(0.31, f64::INFINITY, 10.5)), u1);
+            assert_eq!((s.inner, s.table_value), (before.inner, before.table_value));
+            assert_eq!((s.fault.count, s.fault.active), (2, true));
+            assert_eq!(s.fault.last_kind, Some(FaultKind::NotFinite));
+            let u = c.update(&mut s, input(0.32, 10.0, 10.5));
+            assert!(u.is_finite() && u != u1 && !s.fault.active);
+        }
+    }
+
+    /// A rate bound needs a time between samples.
+    #[test]
+    fn a_rate_bound_over_an_angle_triggered_inner_is_refused() {
+        #[derive(Debug, Clone, Copy)]
+        struct ByAngle;
+        impl Compensator<f64> for ByAngle {
+            type Input = VelocityInput<f64>;
+            type State = ();
+            fn update(&self, _: &mut (), _: VelocityInput<f64>) -> f64 {
+                0.0
+            }
+            fn trigger(&self) -> Trigger<f64> {
+                Trigger::Angle(0.1)
+            }
+            fn telemetry(&self, _: &(), _: &mut dyn FnMut(&Signal, f64)) {}
+        }
+        let c = LookupTableConfig::new(ByAngle, table::<f64>(16, Interpolation::Nearest));
+        let e = c
+            .clone()
+            .with_plausibility(testing::robust_speed_check())
+            .unwrap_err();
+        assert_eq!(e.field(), "max_rate");
+        let range =
+            crate::fault::Plausibility::new(crate::fault::PlausibilityParams::range(-100.0, 100.0))
+                .unwrap();
+        assert!(c.with_plausibility(range).is_ok());
     }
 }

@@ -610,6 +610,8 @@ fn telemetry_reports_every_coefficient_by_order() {
             ("afc_feedforward", None),
             ("afc_error", None),
             ("afc_rate", None),
+            ("afc_fault", None),
+            ("afc_faults", None),
             ("integral", None),
             ("saturated", None),
             ("fault", None),
@@ -692,4 +694,139 @@ proptest! {
             prop_assert!(u.is_finite(), "u = {u}");
         }
     }
+}
+
+/// The AFC of the robustness tests on the AEC paper's rigid plant: orders 1 and 2 at a
+/// modest gain, the coefficients bounded by 1 N m, the robust speed check on the AFC and on
+/// its PI (or neither).
+fn robust<T: Float>(checked: bool) -> Afc<T> {
+    let p = HarmonicAfcParams {
+        amplitude_limit: T::one(),
+        gain_per_radian: T::one(),
+        ..params::<T>(Design::Sampled, HoldCompensation::IntervalAverage, 10.0)
+    };
+    if checked {
+        let pi = pi::<T>().with_plausibility(testing::robust_speed_check());
+        HarmonicAfcConfig::new(pi, &[1, 2], p)
+            .unwrap()
+            .with_plausibility(testing::robust_speed_check())
+    } else {
+        afc(&[1, 2], p)
+    }
+}
+
+/// Closed loop through [`testing::fault_recovery`]: the corruption applied to the measured
+/// velocity (`target` 0), the angle (1) or both (2).
+fn recovery<T: Float>(
+    checked: bool,
+    target: usize,
+    first: usize,
+    faults: &[testing::Corruption],
+) -> testing::Recovery {
+    use testing::{RigidPlant, corrupt_velocity, fault_recovery};
+    fault_recovery(
+        &robust::<T>(checked),
+        HarmonicAfcState::new(PiState::default()),
+        RigidPlant::new(),
+        |p, k| p.input(k),
+        move |input: VelocityInput<T>, c: testing::Corruption, before: VelocityInput<T>| {
+            let mut out = input;
+            if target != 1 {
+                out = corrupt_velocity(out, c, before);
+            }
+            if target != 0 {
+                out.measurement.position = T::of(c.apply(
+                    input.measurement.position.as_f64(),
+                    before.measurement.position.as_f64(),
+                ));
+            }
+            out
+        },
+        |p, u| p.advance(u),
+        3000,
+        first,
+        faults,
+    )
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(24))]
+    /// Any reading of the angle and the velocity, f32 and f64, default and robust: every
+    /// command is finite.
+    #[test]
+    fn every_command_is_finite(
+        (first, faults) in testing::burst(500..1500, 80, testing::anything()),
+        target in 0usize..3,
+    ) {
+        for checked in [false, true] {
+            for r in [
+                recovery::<f64>(checked, target, first, &faults),
+                recovery::<f32>(checked, target, first, &faults),
+            ] {
+                prop_assert!(r.finite, "{checked}: {r:?}");
+            }
+        }
+    }
+
+    /// Faults the check tells and errors it cannot, on the velocity: back within 1 % of
+    /// the fault-free command within 0.5 s of the end of the faults, f32 and f64.
+    #[test]
+    fn recovers_from_any_fault_burst(
+        (first, faults) in testing::burst(
+            1000..2000, 20, testing::recoverable(6.3, 100.0, 0.25)),
+    ) {
+        for r in [
+            recovery::<f64>(true, 0, first, &faults),
+            recovery::<f32>(true, 0, first, &faults),
+        ] {
+            prop_assert!(r.finite && r.recovery <= 500, "{r:?}");
+        }
+    }
+
+    /// A burst of non-finite angles: refused, held, back to the fault-free run.
+    #[test]
+    fn recovers_from_non_finite_angles(
+        (first, faults) in testing::burst(1000..2000, 20, prop_oneof![
+            Just(testing::Corruption::Nan),
+            any::<bool>().prop_map(testing::Corruption::Infinite),
+        ]),
+    ) {
+        for r in [
+            recovery::<f64>(true, 1, first, &faults),
+            recovery::<f32>(true, 1, first, &faults),
+        ] {
+            prop_assert!(r.finite && r.recovery <= 500, "{r:?}");
+        }
+    }
+}
+
+/// One NaN velocity, one NaN angle, one +10⁴ rad/s glitch (refused by the rate bound):
+/// the coefficients and the inner PI are untouched, the command held, every refusal
+/// counted; the next good sample adapts again.
+#[test]
+fn a_bad_sample_is_refused_and_leaves_the_coefficients_alone() {
+    let a = robust::<f64>(true);
+    let mut s = HarmonicAfcState::new(PiState::default());
+    let mut u = 0.0;
+    for k in 0..100 {
+        let x = 0.02 * k as f64;
+        u = a.update(&mut s, input(x, 20.0 + 0.1 * (3.0 * x).sin(), 20.0));
+    }
+    let before = s;
+    assert!(before.coefficients[0] != [0.0; 2]);
+    for bad in [
+        input(2.0, f64::NAN, 20.0),
+        input(f64::NAN, 20.0, 20.0),
+        input(2.0, 1e4, 20.0),
+        input(2.0, 20.0, f64::INFINITY),
+    ] {
+        assert_eq!(a.update(&mut s, bad), u);
+        assert_eq!(s.coefficients, before.coefficients);
+        assert_eq!(s.inner, before.inner);
+    }
+    assert_eq!((s.fault.count, s.fault.active), (4, true));
+    assert_eq!(s.fault.last_kind, Some(FaultKind::NotFinite));
+    let next = a.update(&mut s, input(2.0, 20.05, 20.0));
+    assert!(next.is_finite() && !s.fault.active);
+    assert!(s.coefficients != before.coefficients);
 }
