@@ -13,7 +13,9 @@
 
 use anyhow::Context;
 use clap::{Parser, Subcommand};
-use eccentric_sim::output::{summary_table, write_outputs};
+use eccentric_sim::output::{
+    OutputError, prepare_output_dir, summary_table, write_all_or_nothing, write_outputs,
+};
 use eccentric_sim::reproduce::{Results, ScenarioResult, Verdict, render_markdown, sections};
 use eccentric_sim::scenario::{Scenario, ScenarioError};
 use rayon::prelude::*;
@@ -44,6 +46,10 @@ enum Command {
         /// Do not print the summary table.
         #[arg(long, short)]
         quiet: bool,
+        /// Replace files of the run's kinds (.csv, .png, .json, .md) in the output folder
+        /// that no earlier run listed (without it the folder is refused).
+        #[arg(long)]
+        force: bool,
     },
     /// Run every scenario under the scenarios folder and write DIR/report.md with each
     /// paper claim, the paper's value, ours and whether it holds.
@@ -54,6 +60,10 @@ enum Command {
         /// Folder of scenario files [default: ./scenarios, else the repository's].
         #[arg(long)]
         scenarios: Option<PathBuf>,
+        /// Replace files of the run's kinds in the output folders that no earlier run
+        /// listed (without it such a folder is refused).
+        #[arg(long)]
+        force: bool,
     },
     /// Validate scenario files without running them.
     Check {
@@ -91,8 +101,17 @@ impl From<anyhow::Error> for Failure {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Run { file, out, quiet } => run(&file, &out, quiet),
-        Command::Reproduce { out, scenarios } => reproduce(&out, scenarios),
+        Command::Run {
+            file,
+            out,
+            quiet,
+            force,
+        } => run(&file, &out, quiet, force),
+        Command::Reproduce {
+            out,
+            scenarios,
+            force,
+        } => reproduce(&out, scenarios, force),
         Command::Check { files } => check(&files),
         Command::Identify(args) => identify::run(&args),
     };
@@ -109,11 +128,26 @@ fn main() -> ExitCode {
     }
 }
 
-fn run(file: &Path, out: &Path, quiet: bool) -> Result<(), Failure> {
+/// A failure to prepare or write an output folder: a folder that holds unlisted files is
+/// the user's to resolve (exit 2), anything else exit 1. The message is rendered once
+/// (the I/O error's text is part of it, not repeated as its source).
+fn output_failure(context: &str, e: OutputError) -> Failure {
+    match e {
+        OutputError::Stale { .. } | OutputError::NotADirectory { .. } => {
+            Failure::Input(format!("{context}: {e}"))
+        }
+        e => Failure::Other(anyhow::anyhow!("{context}: {e}")),
+    }
+}
+
+fn run(file: &Path, out: &Path, quiet: bool, force: bool) -> Result<(), Failure> {
     let scenario = Scenario::from_file(file)?;
+    // Before simulating: a folder that cannot be written fails now, not after the run.
+    prepare_output_dir(out, force).map_err(|e| output_failure("preparing the output folder", e))?;
     let start = Instant::now();
     let runs = scenario.run();
-    let written = write_outputs(&scenario, &runs, out).context("writing the outputs")?;
+    let written = write_outputs(&scenario, &runs, out)
+        .map_err(|e| output_failure("writing the outputs", e))?;
     if !quiet {
         print!("{}", summary_table(&scenario, &runs));
         println!(
@@ -166,7 +200,7 @@ fn scenario_dir(given: Option<PathBuf>) -> PathBuf {
     })
 }
 
-fn reproduce(out: &Path, scenarios: Option<PathBuf>) -> Result<(), Failure> {
+fn reproduce(out: &Path, scenarios: Option<PathBuf>, force: bool) -> Result<(), Failure> {
     let dir = scenario_dir(scenarios);
     let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
         .with_context(|| format!("reading the scenario folder {}", dir.display()))?
@@ -196,6 +230,12 @@ fn reproduce(out: &Path, scenarios: Option<PathBuf>) -> Result<(), Failure> {
             )));
         }
     }
+    // Every output folder checked before anything is simulated.
+    prepare_output_dir(out, force).map_err(|e| output_failure("preparing the output folder", e))?;
+    for s in &parsed {
+        prepare_output_dir(&out.join(&s.name), force)
+            .map_err(|e| output_failure("preparing the output folder", e))?;
+    }
     let start = Instant::now();
     let done: Vec<(Scenario, Vec<eccentric_sim::scenario::Run>, f64)> = parsed
         .into_par_iter()
@@ -213,7 +253,7 @@ fn reproduce(out: &Path, scenarios: Option<PathBuf>) -> Result<(), Failure> {
     for (s, runs, dt) in done {
         let sub = PathBuf::from(&s.name);
         write_outputs(&s, &runs, &out.join(&sub))
-            .with_context(|| format!("writing the outputs of {}", s.name))?;
+            .map_err(|e| output_failure(&format!("writing the outputs of {}", s.name), e))?;
         println!(
             "ran {:<28} {} controller(s) in {dt:6.2} s",
             s.name,
@@ -228,13 +268,15 @@ fn reproduce(out: &Path, scenarios: Option<PathBuf>) -> Result<(), Failure> {
             },
         );
     }
-    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     let secs = sections(&results);
     let md = render_markdown(&secs, &results);
     let report = out.join("report.md");
-    let tmp = out.join(".report.md.partial");
-    std::fs::write(&tmp, md).with_context(|| format!("writing {}", tmp.display()))?;
-    std::fs::rename(&tmp, &report).with_context(|| format!("writing {}", report.display()))?;
+    write_all_or_nothing(out, "report", |staging| {
+        let p = staging.join("report.md");
+        std::fs::write(&p, md).map_err(eccentric_sim::output::io(&p))?;
+        Ok::<_, OutputError>(vec![PathBuf::from("report.md")])
+    })
+    .map_err(|e| output_failure("writing the report", e))?;
     let claims: Vec<_> = secs.iter().flat_map(|s| &s.claims).collect();
     let holds = claims
         .iter()

@@ -12,7 +12,9 @@
 //! | `mean_u` | `(1/N) Σ u_k` |
 //! | `u_variance` | `(1/N) Σ (u_k − ū)²` |
 //!
-//! plus `rms_error = √((1/N) Σ e_k²)`. The error is the `error` column (`v_d − v`) of a
+//! plus `rms_error = √((1/N) Σ e_k²)`. A window without a sample has every quantifier
+//! NaN (`null` in `metrics.json`). The output writer computes them over the rows it writes
+//! (the finite ones, see [`crate::output`]), so every statistic sees the same samples. The error is the `error` column (`v_d − v`) of a
 //! velocity plant and the output `y` of an output-regulation plant.
 
 use crate::trace::TimeResponse;
@@ -87,7 +89,24 @@ pub fn quantifiers(trace: &TimeResponse, start: f64, end: f64) -> Quantifiers {
     let (es, us) = (&e[r.clone()], &u[r.clone()]);
     let (_, error_variance) = mean_var(es);
     let (mean_u, u_variance) = mean_var(us);
-    let n = es.len().max(1) as f64;
+    if es.is_empty() {
+        // No sample: every statistic is undefined alike (`null` in JSON), rather than
+        // maxima of 0 beside means of NaN.
+        return Quantifiers {
+            start,
+            end,
+            samples: 0,
+            max_abs_error: f64::NAN,
+            mean_abs_error: f64::NAN,
+            error_variance: f64::NAN,
+            rms_error: f64::NAN,
+            max_abs_u: f64::NAN,
+            integral_u_squared: f64::NAN,
+            mean_u: f64::NAN,
+            u_variance: f64::NAN,
+        };
+    }
+    let n = es.len() as f64;
     let integral_u_squared = r
         .clone()
         .filter(|&k| k + 1 < t.len())

@@ -3,7 +3,21 @@
 //!
 //! Files are first written into a staging folder inside the output folder and moved into
 //! place only when all of them are complete, so a failed run never leaves files behind
-//! that look complete.
+//! that look complete:
+//!
+//! * the staging folder is removed on every error, and any staging folder left by a run
+//!   that was killed is removed by the next run into the same folder;
+//! * the folder keeps a list of what the last run wrote ([`MANIFEST`]); a new run removes
+//!   the files of that list it does not write again (a rerun with fewer controllers leaves
+//!   no old CSV beside a `metrics.json` that does not list it);
+//! * if moving the files in fails half-way, the files already moved are removed again;
+//! * [`prepare_output_dir`], called before simulating, checks that the folder can be
+//!   written and refuses one that holds files of the run's kinds (`.csv`, `.png`, `.json`,
+//!   `.md`) that no earlier run listed, unless forced (then it removes them).
+//!
+//! Rows with a non-finite value (the divergent last row of a run that stopped) are left out
+//! of the CSV, the metrics and the plots alike; `metrics.json` gives their number
+//! (`rows_left_out`) beside the stop reason, so every number it holds is finite or `null`.
 
 use crate::metrics::{Quantifiers, error_column, quantifiers};
 use crate::plant::PlantKind;
@@ -29,6 +43,118 @@ pub enum OutputError {
     /// A figure could not be drawn.
     #[error(transparent)]
     Plot(#[from] crate::plot::PlotError),
+    /// The output folder holds files of the run's kinds that no earlier run listed.
+    #[error(
+        "{}: the folder holds files no earlier run of eccentric listed ({}); remove them, choose another folder or pass --force to replace them",
+        dir.display(),
+        files.join(", ")
+    )]
+    Stale {
+        /// The folder.
+        dir: PathBuf,
+        /// The files found (at most a few are named).
+        files: Vec<String>,
+    },
+    /// The output path exists and is not a folder.
+    #[error("{}: exists and is not a folder", path.display())]
+    NotADirectory {
+        /// The path.
+        path: PathBuf,
+    },
+}
+
+/// The list of files the last run wrote into an output folder, one relative path a line.
+pub const MANIFEST: &str = ".eccentric-outputs";
+
+/// The extensions of the files a run writes; a folder holding such files unlisted in its
+/// [`MANIFEST`] is refused by [`prepare_output_dir`] unless forced.
+pub const OUTPUT_KINDS: &[&str] = &["csv", "png", "json", "md"];
+
+const STAGING_PREFIX: &str = ".staging-";
+
+fn read_manifest(dir: &Path) -> Vec<PathBuf> {
+    std::fs::read_to_string(dir.join(MANIFEST))
+        .map(|t| {
+            t.lines()
+                .filter(|l| !l.is_empty())
+                .map(PathBuf::from)
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+/// Removes the staging folders that runs killed before they finished left in `dir`.
+fn remove_stale_staging(dir: &Path) -> Result<(), OutputError> {
+    for entry in std::fs::read_dir(dir).map_err(io(dir))?.flatten() {
+        if entry
+            .file_name()
+            .to_string_lossy()
+            .starts_with(STAGING_PREFIX)
+        {
+            let p = entry.path();
+            std::fs::remove_dir_all(&p).map_err(io(&p))?;
+        }
+    }
+    Ok(())
+}
+
+/// Makes `dir` ready for a run, before anything is simulated: creates it if needed,
+/// refuses a path that is not a folder or cannot be written (by creating and removing a
+/// probe), removes staging folders left by killed runs, and refuses files of the run's
+/// kinds ([`OUTPUT_KINDS`]) that no earlier run listed in the folder's [`MANIFEST`] —
+/// unless `force`, which removes them.
+pub fn prepare_output_dir(dir: &Path, force: bool) -> Result<(), OutputError> {
+    if dir.exists() && !dir.is_dir() {
+        return Err(OutputError::NotADirectory {
+            path: dir.to_owned(),
+        });
+    }
+    std::fs::create_dir_all(dir).map_err(io(dir))?;
+    remove_stale_staging(dir)?;
+    let probe = dir.join(format!("{STAGING_PREFIX}probe-{}", std::process::id()));
+    std::fs::create_dir(&probe).map_err(io(&probe))?;
+    std::fs::write(probe.join("probe"), b"").map_err(io(&probe))?;
+    std::fs::remove_dir_all(&probe).map_err(io(&probe))?;
+    let listed = read_manifest(dir);
+    let mut stale = Vec::new();
+    for entry in std::fs::read_dir(dir).map_err(io(dir))?.flatten() {
+        let p = entry.path();
+        let ours = p.is_file()
+            && p.extension()
+                .and_then(|e| e.to_str())
+                .is_some_and(|e| OUTPUT_KINDS.contains(&e));
+        let name = PathBuf::from(entry.file_name());
+        if ours && !listed.contains(&name) {
+            stale.push(p);
+        }
+    }
+    if stale.is_empty() {
+        return Ok(());
+    }
+    if force {
+        for p in &stale {
+            std::fs::remove_file(p).map_err(io(p))?;
+        }
+        return Ok(());
+    }
+    stale.sort();
+    let mut files: Vec<String> = stale
+        .iter()
+        .take(5)
+        .map(|p| {
+            p.file_name()
+                .unwrap_or_default()
+                .to_string_lossy()
+                .into_owned()
+        })
+        .collect();
+    if stale.len() > 5 {
+        files.push(format!("and {} more", stale.len() - 5));
+    }
+    Err(OutputError::Stale {
+        dir: dir.to_owned(),
+        files,
+    })
 }
 
 /// Maps an I/O error to an [`OutputError`] naming `path`.
@@ -76,7 +202,8 @@ fn window_metrics(trace: &TimeResponse, start: f64, end: f64) -> Value {
 /// The metrics of one run: the whole run, each named window, and the last values of
 /// the compensator's telemetry.
 pub fn run_metrics(scenario: &Scenario, run: &Run) -> Value {
-    let trace = &run.result.trace;
+    let (trace, left_out) = run.result.trace.finite_rows();
+    let trace = trace.as_ref();
     let t = trace.t();
     let end = t.last().copied().unwrap_or(0.0);
     let whole = window_metrics(trace, 0.0, end);
@@ -96,6 +223,7 @@ pub fn run_metrics(scenario: &Scenario, run: &Run) -> Value {
         "stopped_at": run.result.stop.as_ref().map(|s| s.t),
         "stop_reason": run.result.stop.as_ref().map(|s| s.reason.to_string()),
         "samples": trace.len(),
+        "rows_left_out": left_out,
         "whole": whole,
         "windows": windows,
         "final": last,
@@ -275,11 +403,15 @@ pub fn write_all_or_nothing<E: From<OutputError>>(
     tag: &str,
     write: impl FnOnce(&Path) -> Result<Vec<PathBuf>, E>,
 ) -> Result<Written, E> {
-    std::fs::create_dir_all(dir).map_err(io(dir))?;
-    let staging = dir.join(format!(".staging-{tag}-{}", std::process::id()));
-    if staging.exists() {
-        std::fs::remove_dir_all(&staging).map_err(io(&staging))?;
+    if dir.exists() && !dir.is_dir() {
+        return Err(OutputError::NotADirectory {
+            path: dir.to_owned(),
+        }
+        .into());
     }
+    std::fs::create_dir_all(dir).map_err(io(dir))?;
+    remove_stale_staging(dir)?;
+    let staging = dir.join(format!("{STAGING_PREFIX}{tag}-{}", std::process::id()));
     std::fs::create_dir(&staging).map_err(io(&staging))?;
     let files = match write(&staging) {
         Ok(files) => files,
@@ -288,15 +420,45 @@ pub fn write_all_or_nothing<E: From<OutputError>>(
             return Err(e);
         }
     };
-    for f in &files {
-        let (from, to) = (staging.join(f), dir.join(f));
-        std::fs::rename(&from, &to).map_err(io(&to))?;
-    }
-    std::fs::remove_dir_all(&staging).map_err(io(&staging))?;
+    let committed = commit(dir, &staging, &files);
+    let _ = std::fs::remove_dir_all(&staging);
+    committed?;
     Ok(Written {
         dir: dir.to_owned(),
         files,
     })
+}
+
+/// Moves the staged `files` into `dir`: first the manifest is cleared (so an interrupted
+/// commit lists nothing), the files of the last run's manifest that are not written again
+/// are removed, the new files moved in, and the new manifest written last. If a move fails,
+/// the files already moved are removed again.
+fn commit(dir: &Path, staging: &Path, files: &[PathBuf]) -> Result<(), OutputError> {
+    let manifest = dir.join(MANIFEST);
+    let old = read_manifest(dir);
+    if manifest.exists() {
+        std::fs::remove_file(&manifest).map_err(io(&manifest))?;
+    }
+    for f in old.iter().filter(|f| !files.contains(f)) {
+        let p = dir.join(f);
+        if p.is_file() {
+            std::fs::remove_file(&p).map_err(io(&p))?;
+        }
+    }
+    for (i, f) in files.iter().enumerate() {
+        let (from, to) = (staging.join(f), dir.join(f));
+        if let Err(e) = std::fs::rename(&from, &to) {
+            for done in &files[..i] {
+                let _ = std::fs::remove_file(dir.join(done));
+            }
+            return Err(io(&to)(e));
+        }
+    }
+    let list: String = files.iter().map(|f| format!("{}\n", f.display())).collect();
+    let tmp = staging.join(MANIFEST);
+    std::fs::write(&tmp, list).map_err(io(&tmp))?;
+    std::fs::rename(&tmp, &manifest).map_err(io(&manifest))?;
+    Ok(())
 }
 
 fn write_staged(
@@ -313,12 +475,12 @@ fn write_staged(
                 let csv = PathBuf::from(format!("{}.csv", r.controller));
                 let path = staging.join(&csv);
                 let file = std::fs::File::create(&path).map_err(io(&path))?;
-                r.result
-                    .trace
+                let (trace, _) = r.result.trace.finite_rows();
+                trace
                     .write_csv(std::io::BufWriter::new(file))
                     .map_err(io(&path))?;
                 out.push(csv);
-                let trace = &r.result.trace;
+                let trace = trace.as_ref();
                 let panels = scenario
                     .panels
                     .clone()
@@ -401,7 +563,8 @@ pub fn summary_table(scenario: &Scenario, runs: &[Run]) -> String {
         "var u"
     );
     for r in runs {
-        let trace = &r.result.trace;
+        let (trace, _) = r.result.trace.finite_rows();
+        let trace = trace.as_ref();
         let end = trace.t().last().copied().unwrap_or(0.0);
         let stop = r.result.stop.as_ref().map(|s| s.t);
         let _ = writeln!(

@@ -109,22 +109,37 @@ pub fn envelope(x: &[f64], y: &[f64], buckets: usize) -> (Vec<f64>, Vec<f64>) {
     (ox, oy)
 }
 
-fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
+/// The largest magnitude an axis spans: values beyond are drawn at the edge. Far below
+/// `f64::MAX`, so that the padding and plotters' tick arithmetic (`hi − lo`, powers of ten
+/// of the span) stay finite.
+pub const AXIS_LIMIT: f64 = 1e300;
+
+/// The axis range of `values`: their finite extent (each clamped to `±AXIS_LIMIT`) with
+/// 5 % padding, or `(−1, 1)` if none is finite. Always finite, with `lo < hi`.
+pub fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
     let (lo, hi) = values
         .filter(|v| v.is_finite())
+        .map(|v| v.clamp(-AXIS_LIMIT, AXIS_LIMIT))
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
             (a.min(v), b.max(v))
         });
     if !lo.is_finite() {
         return (-1.0, 1.0);
     }
+    // ≤ 2e300: no overflow, and neither is the padded range.
     let span = hi - lo;
-    if span <= 1e-12 * lo.abs().max(1e-300) {
+    let (a, b) = if span <= 1e-12 * lo.abs().max(1e-300) {
         let pad = if lo == 0.0 { 1.0 } else { 0.1 * lo.abs() };
         (lo - pad, hi + pad)
     } else {
         (lo - 0.05 * span, hi + 0.05 * span)
-    }
+    };
+    (a.max(-1.1 * AXIS_LIMIT), b.min(1.1 * AXIS_LIMIT))
+}
+
+/// `v` clamped to the drawable range (`None` if it is NaN).
+fn drawable(v: f64) -> Option<f64> {
+    (!v.is_nan()).then(|| v.clamp(-1.1 * AXIS_LIMIT, 1.1 * AXIS_LIMIT))
 }
 
 /// A tick label: `0`, a short decimal (six significant digits at most, float noise
@@ -237,11 +252,13 @@ fn draw_panel(
                 // on the inner side, so a polyline that reverses within a pixel column (a
                 // bursting or noisy trace) would spike far outside the panel, and wide
                 // steep lines are drawn outside the chart (plotters issues #347, #549).
+                // Non-finite rows are left out; huge finite values are clamped to the
+                // axis limit (drawn at the panel's edge).
                 let points: Vec<(f64, f64)> = x
                     .iter()
                     .zip(y)
                     .filter(|(a, b)| a.is_finite() && b.is_finite())
-                    .map(|(a, b)| (*a, *b))
+                    .filter_map(|(a, b)| Some((drawable(*a)?, drawable(*b)?)))
                     .collect();
                 chart
                     .draw_series(
@@ -376,6 +393,57 @@ mod tests {
         assert_eq!(tick_label(1.0000000000000002e-14), "1e-14");
         assert_eq!(tick_label(0.0012), "0.0012");
         assert_eq!(tick_label(12345.6), "12345.6");
+    }
+
+    /// Issue 11: a command of 1.78e308 made the 5 % padding overflow to ±∞ and plotters'
+    /// tick search never end. The range stays finite and ordered for any values.
+    #[test]
+    fn ranges_stay_finite_for_any_values() {
+        for values in [
+            vec![1.78e308, -1.78e308],
+            vec![f64::MAX, 0.0],
+            vec![f64::MIN, f64::NAN, f64::INFINITY],
+            vec![f64::MAX],
+            vec![5e-324, 0.0],
+            vec![],
+        ] {
+            let (lo, hi) = range(values.iter().copied());
+            assert!(
+                lo.is_finite() && hi.is_finite() && lo < hi,
+                "{values:?}: {lo} {hi}"
+            );
+            assert!((hi - lo).is_finite(), "{values:?}");
+        }
+    }
+
+    /// The figure of a trace that reaches ±1.78e308 (and holds NaN and ∞) is drawn, and
+    /// quickly: the test would hang on the old padding.
+    #[test]
+    fn draws_a_trace_near_the_largest_double() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("huge.png");
+        let x: Vec<f64> = (0..200).map(|i| i as f64 * 0.01).collect();
+        let mut y: Vec<f64> = x.iter().map(|v| v.sin()).collect();
+        y[50] = 1.78e308;
+        y[51] = -1.78e308;
+        y[52] = f64::NAN;
+        y[53] = f64::INFINITY;
+        let panel = PanelPlot {
+            title: "Huge".into(),
+            x_label: "t [s]".into(),
+            y_label: "u [N m]".into(),
+            series: vec![Series {
+                label: "u".into(),
+                x,
+                y,
+            }],
+            log_x: false,
+            log_y: false,
+        };
+        let start = std::time::Instant::now();
+        write_png(&path, "Figure", &[panel], 1).unwrap();
+        assert!(start.elapsed().as_secs() < 60);
+        assert!(std::fs::metadata(&path).unwrap().len() > 1000);
     }
 
     #[test]

@@ -29,6 +29,9 @@ impl ColumnSpec {
     }
 }
 
+/// The most rows [`TimeResponse::new`] reserves up front (2¹⁶: 512 KiB a column).
+pub const MAX_RESERVED_ROWS: usize = 1 << 16;
+
 /// Columns of equal length.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct TimeResponse {
@@ -37,10 +40,41 @@ pub struct TimeResponse {
 }
 
 impl TimeResponse {
-    /// An empty response with these columns, with room for `capacity` rows.
+    /// An empty response with these columns, with room for `capacity` rows, but at most
+    /// [`MAX_RESERVED_ROWS`] reserved up front: the columns grow as rows are produced, so
+    /// a run that stops early (or a long one under a memory limit) never holds memory for
+    /// rows it did not record.
     pub fn new(specs: Vec<ColumnSpec>, capacity: usize) -> Self {
-        let data = specs.iter().map(|_| Vec::with_capacity(capacity)).collect();
+        let reserve = capacity.min(MAX_RESERVED_ROWS);
+        let data = specs.iter().map(|_| Vec::with_capacity(reserve)).collect();
         Self { specs, data }
+    }
+
+    /// Capacity reserved per column (rows), for tests of the reservation.
+    pub fn reserved_rows(&self) -> usize {
+        self.data.first().map_or(0, Vec::capacity)
+    }
+
+    /// Whether row `r` has a non-finite value in any column.
+    pub fn row_is_finite(&self, r: usize) -> bool {
+        self.data.iter().all(|c| c[r].is_finite())
+    }
+
+    /// This response without its rows that hold a non-finite value (borrowed when there is
+    /// none), and how many were left out.
+    pub fn finite_rows(&self) -> (Cow<'_, TimeResponse>, usize) {
+        let bad = (0..self.len()).filter(|&r| !self.row_is_finite(r)).count();
+        if bad == 0 {
+            return (Cow::Borrowed(self), 0);
+        }
+        let keep: Vec<usize> = (0..self.len()).filter(|&r| self.row_is_finite(r)).collect();
+        let data = self
+            .data
+            .iter()
+            .map(|c| keep.iter().map(|&r| c[r]).collect())
+            .collect();
+        let specs = self.specs.clone();
+        (Cow::Owned(TimeResponse { specs, data }), bad)
     }
 
     /// Appends one row; `row` must have one value per column.
@@ -137,5 +171,45 @@ mod tests {
         }
         assert_eq!(r.column("y").unwrap().len(), 3);
         assert!(r.column("z").is_none());
+    }
+
+    /// Issue 11: the 5·10⁷-sample cap reserved 400 MB a column up front (5.2 GB a
+    /// controller), which aborted under a memory limit before the first sample.
+    #[test]
+    fn reserves_a_bounded_capacity_and_grows_as_rows_come() {
+        let specs = vec![ColumnSpec::new("t", "s", "time")];
+        let mut r = TimeResponse::new(specs, 50_000_001);
+        assert_eq!(r.reserved_rows(), MAX_RESERVED_ROWS);
+        for k in 0..MAX_RESERVED_ROWS + 10 {
+            r.push(&[k as f64]);
+        }
+        assert_eq!(r.len(), MAX_RESERVED_ROWS + 10);
+        let small = TimeResponse::new(vec![ColumnSpec::new("t", "s", "time")], 100);
+        assert_eq!(small.reserved_rows(), 100);
+    }
+
+    #[test]
+    fn finite_rows_leaves_out_every_row_with_a_non_finite_value() {
+        let mut r = TimeResponse::new(
+            vec![
+                ColumnSpec::new("t", "s", "time"),
+                ColumnSpec::new("u", "N m", "command"),
+            ],
+            4,
+        );
+        for row in [
+            [0.0, 1.0],
+            [1.0, f64::NAN],
+            [2.0, 3.0],
+            [3.0, f64::INFINITY],
+        ] {
+            r.push(&row);
+        }
+        let (kept, left_out) = r.finite_rows();
+        assert_eq!(left_out, 2);
+        assert_eq!(kept.t(), [0.0, 2.0]);
+        assert_eq!(kept.column("u").unwrap(), [1.0, 3.0]);
+        let (same, none) = kept.finite_rows();
+        assert!(matches!(same, Cow::Borrowed(_)) && none == 0);
     }
 }

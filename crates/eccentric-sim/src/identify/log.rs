@@ -215,6 +215,14 @@ pub fn read_log(
         file: file.to_owned(),
         message,
     };
+    // A device would be read for ever and a FIFO blocks at the open: only regular files
+    // (a log is streamed, so it has no size cap).
+    if !std::fs::metadata(file).map_err(io)?.is_file() {
+        return Err(whole(
+            "not a regular file (a device, a FIFO, a socket or a folder): only regular files are read"
+                .into(),
+        ));
+    }
     let f = std::fs::File::open(file).map_err(io)?;
     let mut buffered = BufReader::with_capacity(1 << 16, f);
     {

@@ -296,9 +296,11 @@ pub struct Run {
 impl Scenario {
     /// Reads and validates a scenario file.
     pub fn from_file(path: &Path) -> Result<Self, ScenarioError> {
-        let text = std::fs::read_to_string(path).map_err(|e| ScenarioError::Io {
-            file: path.to_owned(),
-            message: e.to_string(),
+        let text = source::read_input(path, source::MAX_INPUT_BYTES).map_err(|message| {
+            ScenarioError::Io {
+                file: path.to_owned(),
+                message,
+            }
         })?;
         Self::from_toml(&text, path)
     }

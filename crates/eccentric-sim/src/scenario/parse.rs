@@ -157,6 +157,40 @@ struct ConstantRaw {
 #[serde(deny_unknown_fields)]
 struct EmptyRaw {}
 
+/// The most memory the traces of one scenario may take (the compensators run in
+/// parallel, so all of them are held at once): 2 GiB.
+pub(crate) const MAX_TRACE_BYTES: f64 = 2.0 * (1u64 << 30) as f64;
+
+/// Refuses a scenario whose traces would not fit [`MAX_TRACE_BYTES`]: one row of 8-byte
+/// values per sample, `duration / sample_time + 1` rows (exact for a time-sampled
+/// compensator; for an angle-sampled one the rows depend on the speed, and the estimate
+/// counts it as if time-sampled).
+fn trace_budget(
+    doc: &Document<'_>,
+    simulation: &crate::simulate::Simulation,
+    plant: &crate::scenario::PlantSpec,
+    controllers: &[crate::scenario::ControllerSpec],
+) -> Result<(), ScenarioError> {
+    let rows = simulation.duration / simulation.sample_time + 1.0;
+    let base = crate::simulate::base_columns(plant.plant().kind()).len();
+    let columns: usize = controllers
+        .iter()
+        .map(|c| base + c.kind.telemetry_columns().len())
+        .sum();
+    let bytes = rows * columns as f64 * 8.0;
+    if bytes > MAX_TRACE_BYTES {
+        return Err(doc.error(
+            &FieldPath::root("simulation").key("sample_time"),
+            format!(
+                "the traces would take {:.2} GiB ({rows:.3e} rows × {columns} columns over all controllers), more than the {} GiB a run may hold: lengthen sample_time, shorten duration or run fewer controllers",
+                bytes / (1u64 << 30) as f64,
+                MAX_TRACE_BYTES / (1u64 << 30) as f64
+            ),
+        ));
+    }
+    Ok(())
+}
+
 pub(super) fn scenario(doc: &Document<'_>, origin: &Path) -> Result<Scenario, ScenarioError> {
     for (k, _) in doc.root().iter() {
         if !TOP_LEVEL.contains(&k.get_ref().as_ref()) {
@@ -183,6 +217,16 @@ pub(super) fn scenario(doc: &Document<'_>, origin: &Path) -> Result<Scenario, Sc
             "must be a non-empty name of letters, digits, `-` and `_` (it names output folders)",
         ));
     }
+    if name.len() > controller::MAX_NAME_LEN {
+        return Err(doc.error(
+            &name_path,
+            format!(
+                "must be at most {} characters (it names output folders), got {}",
+                controller::MAX_NAME_LEN,
+                name.len()
+            ),
+        ));
+    }
     let description = match doc.get(&FieldPath::root("description")) {
         Some(v) => doc.value(&FieldPath::root("description"), v)?,
         None => String::new(),
@@ -199,6 +243,7 @@ pub(super) fn scenario(doc: &Document<'_>, origin: &Path) -> Result<Scenario, Sc
     let plant = plant::plant(&ck, disturbance, &reference)?;
     let sensor = sensor::sensor(&ck)?;
     let controllers = controller::controllers(&ck, &simulation, &plant)?;
+    trace_budget(doc, &simulation, &plant, &controllers)?;
     let windows = metrics::windows(&ck, &simulation)?;
     let panels = panel::panels(doc, &plant, &controllers)?;
     Ok(Scenario {

@@ -103,6 +103,45 @@ impl ScenarioError {
     }
 }
 
+/// The largest input file read: 16 MiB (a scenario with a calibrated table of 10⁵
+/// entries is about 2 MiB).
+pub const MAX_INPUT_BYTES: u64 = 16 << 20;
+
+/// Reads a text input file, refusing what is not a regular file (a device such as
+/// `/dev/urandom` would be read until memory runs out, a FIFO would block until a writer
+/// comes) and anything larger than `cap` bytes, with a message that says which limit.
+/// The type is checked before the file is opened (opening a FIFO blocks), and the read
+/// itself stops at `cap + 1` bytes in case the file grows meanwhile.
+pub fn read_input(path: &Path, cap: u64) -> Result<String, String> {
+    use std::io::Read;
+    let meta = std::fs::metadata(path).map_err(|e| e.to_string())?;
+    if !meta.is_file() {
+        let what = if meta.is_dir() {
+            "a directory"
+        } else {
+            "not a regular file (a device, a FIFO or a socket)"
+        };
+        return Err(format!("{what}: only regular files are read"));
+    }
+    if meta.len() > cap {
+        return Err(format!(
+            "{} bytes is larger than the {cap} bytes an input file may have",
+            meta.len()
+        ));
+    }
+    let file = std::fs::File::open(path).map_err(|e| e.to_string())?;
+    let mut bytes = Vec::with_capacity(meta.len() as usize);
+    file.take(cap + 1)
+        .read_to_end(&mut bytes)
+        .map_err(|e| e.to_string())?;
+    if bytes.len() as u64 > cap {
+        return Err(format!(
+            "the file grew beyond the {cap} bytes an input file may have while it was read"
+        ));
+    }
+    String::from_utf8(bytes).map_err(|e| format!("not UTF-8 text: {e}"))
+}
+
 /// A parsed scenario document with the spans of all its keys and values.
 pub struct Document<'a> {
     file: &'a Path,

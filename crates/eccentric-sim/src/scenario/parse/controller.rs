@@ -37,6 +37,15 @@ pub(super) const CONTROLLER_TYPES: Dispatch<ControllerParser> = &[
     ("repetitive", repetitive::parse),
 ];
 
+/// Controller names the output folder already uses for its own files
+/// (`comparison.png`, `metrics.json`), compared ignoring case.
+pub(crate) const RESERVED_NAMES: &[&str] = &["comparison", "metrics"];
+
+/// The longest scenario or controller name: names become file and folder names, and
+/// `<name>.csv` must stay below the 255 bytes of a file name with room for the staging
+/// folder's prefix.
+pub(crate) const MAX_NAME_LEN: usize = 100;
+
 /// The fields every `[[controller]]` table has besides its type's own.
 pub(super) const SKIP: &[&str] = &["type", "name"];
 
@@ -102,8 +111,30 @@ pub(super) fn controllers(
         {
             return Err(doc.error(&np, "must be a non-empty name of letters, digits, `-` and `_` (it names the trace file)"));
         }
-        if !names.insert(name.clone()) {
-            return Err(doc.error(&np, format!("duplicate controller name `{name}`")));
+        if name.len() > MAX_NAME_LEN {
+            return Err(doc.error(
+                &np,
+                format!(
+                    "must be at most {MAX_NAME_LEN} characters (it names files), got {}",
+                    name.len()
+                ),
+            ));
+        }
+        if RESERVED_NAMES.contains(&name.to_ascii_lowercase().as_str()) {
+            return Err(doc.error(
+                &np,
+                format!(
+                    "`{name}` is reserved: the run writes its own file of that name (reserved: {})",
+                    RESERVED_NAMES.join(", ")
+                ),
+            ));
+        }
+        // Case-blind: on a case-insensitive file system `AEC.csv` overwrites `aec.csv`.
+        if !names.insert(name.to_ascii_lowercase()) {
+            return Err(doc.error(
+                &np,
+                format!("duplicate controller name `{name}` (names are compared ignoring case)"),
+            ));
         }
         let (_, parse) = dispatch(doc, &cp, "controller type", CONTROLLER_TYPES)?;
         let kind = parse(&cx, &cp, item)?;

@@ -51,6 +51,9 @@ pub(super) fn disturbance(
     position_series(doc, ck, &p, raw.frequency, &raw.harmonics, raw.start)
 }
 
+/// The most terms of a `harmonics` array.
+pub(crate) const MAX_HARMONICS: usize = 1000;
+
 /// The `harmonics` array at `p.harmonics`: at least one term, orders ≥ 1 (default: the
 /// index + 1), finite amplitudes and phases.
 pub(super) fn harmonics(
@@ -61,6 +64,15 @@ pub(super) fn harmonics(
 ) -> Result<Vec<Harmonic>, ScenarioError> {
     if raw.is_empty() {
         return Err(doc.error(&p.key("harmonics"), "needs at least one harmonic"));
+    }
+    if raw.len() > MAX_HARMONICS {
+        return Err(doc.error(
+            &p.key("harmonics"),
+            format!(
+                "{} harmonics is more than the {MAX_HARMONICS} a disturbance may have (each is evaluated at every integration step)",
+                raw.len()
+            ),
+        ));
     }
     raw.iter()
         .enumerate()

@@ -153,6 +153,9 @@ fn rational(
 /// Coefficients the convex solver returns as zero to its tolerance are zero.
 const SNAP: f64 = 1e-8;
 
+/// The largest `(k2_order + 1) × grid` of a K2 design: about 10 s of design.
+pub(crate) const MAX_K2_DESIGN: usize = 120_000;
+
 pub(super) fn parse(
     cx: &Controllers<'_, '_, '_>,
     cp: &FieldPath,
@@ -277,6 +280,19 @@ pub(super) fn parse(
             let w = weight(doc, &key("weight"))?;
             let order = r.k2_order.unwrap_or(10);
             let grid = r.grid.unwrap_or(512);
+            // The design is a linear programme of (order + 1) variables and 3 · grid
+            // constraints; its time and memory grow with the product (measured: 6.6 s and
+            // 30 MB at 51 × 2000, 118 s and 220 MB at 201 × 5000).
+            if (order.saturating_add(1)).saturating_mul(grid) > MAX_K2_DESIGN {
+                let field = if r.grid.is_some() { "grid" } else { "k2_order" };
+                return Err(doc.error(
+                    &key(field),
+                    format!(
+                        "(k2_order + 1) × grid = {} is more than the {MAX_K2_DESIGN} a K2 design may take",
+                        (order.saturating_add(1)).saturating_mul(grid)
+                    ),
+                ));
+            }
             let d = design_k2(&w, order, grid).map_err(|e| {
                 let field = match &e {
                     crate::design::DesignError::Invalid { field, .. } => *field,

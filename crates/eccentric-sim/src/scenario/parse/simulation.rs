@@ -29,6 +29,14 @@ enum IntegratorName {
     Dopri5,
 }
 
+/// The most integration steps a run may take (RK4: samples × substeps; Dormand–Prince:
+/// at least `duration / max_step`): about ten minutes of a simple plant on this machine.
+pub(crate) const MAX_STEPS: f64 = 1e9;
+
+/// The smallest relative tolerance of the adaptive integrator: 100 ε, below which no
+/// step of f64 arithmetic can be accepted (scipy's `solve_ivp` raises it to the same).
+pub(crate) const MIN_RTOL: f64 = 100.0 * f64::EPSILON;
+
 pub(super) fn simulation(
     doc: &Document<'_>,
     ck: &Check<'_, '_>,
@@ -70,6 +78,15 @@ pub(super) fn simulation(
             if substeps == 0 || substeps > 100_000 {
                 return Err(doc.error(&p.key("substeps"), "must be between 1 and 100000"));
             }
+            let steps = samples * f64::from(substeps);
+            if steps > MAX_STEPS {
+                return Err(doc.error(
+                    &p.key("substeps"),
+                    format!(
+                        "duration/sample_time × substeps = {steps:.3e} integration steps is more than the {MAX_STEPS:e} a run may take"
+                    ),
+                ));
+            }
             Integrator::Rk4 { substeps }
         }
         IntegratorName::Dopri5 => {
@@ -77,8 +94,26 @@ pub(super) fn simulation(
                 return Err(doc.error(&p.key("substeps"), "only applies to `integrator = \"rk4\"`"));
             }
             let rtol = ck.positive(&p.key("rtol"), raw.rtol.unwrap_or(1e-8))?;
+            if rtol < MIN_RTOL {
+                return Err(doc.error(
+                    &p.key("rtol"),
+                    format!(
+                        "must be at least {MIN_RTOL:e} (100 × the f64 epsilon: no step can meet a tighter tolerance), got {rtol:e}"
+                    ),
+                ));
+            }
             let atol = ck.positive(&p.key("atol"), raw.atol.unwrap_or(1e-10))?;
             let max_step = ck.positive(&p.key("max_step"), raw.max_step.unwrap_or(h))?;
+            let steps = duration / max_step;
+            if steps > MAX_STEPS {
+                return Err(doc.error(
+                    &p.key("max_step"),
+                    format!(
+                        "duration/max_step = {steps:.3e} integration steps is more than the {MAX_STEPS:e} a run may take (max_step ≥ {:e} s here)",
+                        duration / MAX_STEPS
+                    ),
+                ));
+            }
             Integrator::DormandPrince {
                 rtol,
                 atol,
