@@ -104,10 +104,16 @@ fn refused(text: &str, field: &str, what: &str) {
     let prefix = format!("{}:", f.display());
     assert!(e.contains(&prefix), "{e}");
     let located = e.lines().any(|l| {
-        l.contains(&format!(": {field}: "))
-            && l.split(':')
-                .nth(1)
-                .is_some_and(|n| n.parse::<usize>().is_ok())
+        let Some(at) = l.find(&prefix) else {
+            return false;
+        };
+        let mut parts = l[at + prefix.len()..].splitn(3, ':');
+        let number = |p: Option<&str>| p.is_some_and(|n| n.parse::<usize>().is_ok());
+        number(parts.next())
+            && number(parts.next())
+            && parts
+                .next()
+                .is_some_and(|r| r.starts_with(&format!(" {field}: ")))
     });
     assert!(located, "expected file:line:col: {field}: … in {e}");
     assert!(e.contains(what), "expected `{what}` in {e}");
