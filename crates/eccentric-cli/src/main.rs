@@ -14,7 +14,8 @@
 use anyhow::Context;
 use clap::{Parser, Subcommand};
 use eccentric_sim::output::{
-    OutputError, prepare_output_dir, summary_table, write_all_or_nothing, write_outputs,
+    OUTPUT_KINDS, OutputError, add_to_manifest, prepare_output_dir, summary_table,
+    write_all_or_nothing, write_outputs,
 };
 use eccentric_sim::reproduce::{Results, ScenarioResult, Verdict, render_markdown, sections};
 use eccentric_sim::scenario::{Scenario, ScenarioError};
@@ -230,6 +231,7 @@ fn reproduce(out: &Path, scenarios: Option<PathBuf>, force: bool) -> Result<(), 
             )));
         }
     }
+    let started = std::time::SystemTime::now();
     // Every output folder checked before anything is simulated.
     prepare_output_dir(out, force).map_err(|e| output_failure("preparing the output folder", e))?;
     for s in &parsed {
@@ -277,6 +279,24 @@ fn reproduce(out: &Path, scenarios: Option<PathBuf>, force: bool) -> Result<(), 
         Ok::<_, OutputError>(vec![PathBuf::from("report.md")])
     })
     .map_err(|e| output_failure("writing the report", e))?;
+    // The report's figures are drawn into `out` while it is rendered: list them too, so
+    // that the next run into this folder knows them as its own.
+    let figures: Vec<PathBuf> = std::fs::read_dir(out)
+        .with_context(|| format!("reading {}", out.display()))?
+        .flatten()
+        .filter(|e| {
+            let p = e.path();
+            p.is_file()
+                && p.extension()
+                    .and_then(|x| x.to_str())
+                    .is_some_and(|x| OUTPUT_KINDS.contains(&x))
+                && e.metadata()
+                    .and_then(|m| m.modified())
+                    .is_ok_and(|m| m >= started)
+        })
+        .map(|e| PathBuf::from(e.file_name()))
+        .collect();
+    add_to_manifest(out, &figures).map_err(|e| output_failure("writing the report", e))?;
     let claims: Vec<_> = secs.iter().flat_map(|s| &s.claims).collect();
     let holds = claims
         .iter()

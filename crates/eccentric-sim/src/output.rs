@@ -83,6 +83,26 @@ fn read_manifest(dir: &Path) -> Vec<PathBuf> {
         .unwrap_or_default()
 }
 
+/// Adds `files` (relative to `dir`) to the folder's [`MANIFEST`], for outputs written
+/// outside [`write_all_or_nothing`] (the report's figures, drawn while it is rendered), so
+/// that the next run recognises them as its own.
+pub fn add_to_manifest(dir: &Path, files: &[PathBuf]) -> Result<(), OutputError> {
+    let mut listed = read_manifest(dir);
+    for f in files {
+        if !listed.contains(f) {
+            listed.push(f.clone());
+        }
+    }
+    let text: String = listed
+        .iter()
+        .map(|f| format!("{}\n", f.display()))
+        .collect();
+    let manifest = dir.join(MANIFEST);
+    let tmp = dir.join(format!("{STAGING_PREFIX}manifest-{}", std::process::id()));
+    std::fs::write(&tmp, text).map_err(io(&tmp))?;
+    std::fs::rename(&tmp, &manifest).map_err(io(&manifest))
+}
+
 /// Removes the staging folders that runs killed before they finished left in `dir`.
 fn remove_stale_staging(dir: &Path) -> Result<(), OutputError> {
     for entry in std::fs::read_dir(dir).map_err(io(dir))?.flatten() {
