@@ -36,7 +36,10 @@ fn run_writes_traces_metrics_and_plots() {
         out.path().to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    assert_eq!(files_in(out.path()), ["aec.csv", "aec.png", "metrics.json"]);
+    assert_eq!(
+        files_in(out.path()),
+        [".eccentric-outputs", "aec.csv", "aec.png", "metrics.json"]
+    );
     let csv = std::fs::read_to_string(out.path().join("aec.csv")).unwrap();
     let header = csv.lines().next().unwrap();
     assert!(

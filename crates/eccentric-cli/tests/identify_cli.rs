@@ -57,6 +57,7 @@ fn identifies_the_shared_speed_log_with_every_export_and_the_scenario_runs() {
     assert_eq!(
         files_in(&dir),
         [
+            ".eccentric-outputs",
             "cogging_table.h",
             "comparison-spectrum.png",
             "disturbance.toml",
