@@ -14,10 +14,9 @@
 //! other failure (for example a file that cannot be written).
 #![forbid(unsafe_code)]
 
-use anyhow::Context;
 use clap::{Parser, Subcommand};
 use eccentric_reproduce::{ReproduceError, Verdict};
-use eccentric_sim::output::{summary_table, write_outputs};
+use eccentric_sim::output::{OutputError, prepare_output_dir, summary_table, write_outputs};
 use eccentric_sim::scenario::{Scenario, ScenarioError};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -48,6 +47,10 @@ enum Command {
         /// Do not print the summary table.
         #[arg(long, short)]
         quiet: bool,
+        /// Replace files of the run's kinds (.csv, .png, .json, .md) in the output folder
+        /// that no earlier run listed (without it the folder is refused).
+        #[arg(long)]
+        force: bool,
     },
     /// Run every scenario under the scenarios folder and write DIR/report.md with each
     /// paper claim, the paper's value, ours and whether it holds.
@@ -58,6 +61,10 @@ enum Command {
         /// Folder of scenario files [default: ./scenarios, in the working directory].
         #[arg(long)]
         scenarios: Option<PathBuf>,
+        /// Replace files of the run's kinds in the output folders that no earlier run
+        /// listed (without it such a folder is refused).
+        #[arg(long)]
+        force: bool,
     },
     /// Validate scenario files without running them.
     Check {
@@ -114,8 +121,17 @@ impl From<anyhow::Error> for Failure {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Run { file, out, quiet } => run(&file, &out, quiet),
-        Command::Reproduce { out, scenarios } => reproduce(&out, scenarios),
+        Command::Run {
+            file,
+            out,
+            quiet,
+            force,
+        } => run(&file, &out, quiet, force),
+        Command::Reproduce {
+            out,
+            scenarios,
+            force,
+        } => reproduce(&out, scenarios, force),
         Command::Check { files } => check(&files),
         Command::Sweep(args) => sweep::sweep(args),
         Command::SweepMerge(args) => sweep::sweep_merge(args),
@@ -135,11 +151,26 @@ fn main() -> ExitCode {
     }
 }
 
-fn run(file: &Path, out: &Path, quiet: bool) -> Result<(), Failure> {
+/// A failure to prepare or write an output folder: a folder that holds unlisted files is
+/// the user's to resolve (exit 2), anything else exit 1. The message is rendered once
+/// (the I/O error's text is part of it, not repeated as its source).
+fn output_failure(context: &str, e: OutputError) -> Failure {
+    match e {
+        OutputError::Stale { .. } | OutputError::NotADirectory { .. } => {
+            Failure::Input(format!("{context}: {e}"))
+        }
+        e => Failure::Other(anyhow::anyhow!("{context}: {e}")),
+    }
+}
+
+fn run(file: &Path, out: &Path, quiet: bool, force: bool) -> Result<(), Failure> {
     let scenario = Scenario::from_file(file)?;
+    // Before simulating: a folder that cannot be written fails now, not after the run.
+    prepare_output_dir(out, force).map_err(|e| output_failure("preparing the output folder", e))?;
     let start = Instant::now();
     let runs = scenario.run();
-    let written = write_outputs(&scenario, &runs, out).context("writing the outputs")?;
+    let written = write_outputs(&scenario, &runs, out)
+        .map_err(|e| output_failure("writing the outputs", e))?;
     if !quiet {
         print!("{}", summary_table(&scenario, &runs));
         println!(
@@ -181,9 +212,9 @@ fn check(files: &[PathBuf]) -> Result<(), Failure> {
     }
 }
 
-fn reproduce(out: &Path, scenarios: Option<PathBuf>) -> Result<(), Failure> {
+fn reproduce(out: &Path, scenarios: Option<PathBuf>, force: bool) -> Result<(), Failure> {
     let dir = eccentric_reproduce::scenario_dir(scenarios.as_deref())?;
-    let r = eccentric_reproduce::reproduce(&dir, out, |t| {
+    let r = eccentric_reproduce::reproduce(&dir, out, force, |t| {
         println!(
             "ran {:<28} {} controller(s) in {:6.2} s",
             t.name, t.controllers, t.seconds

@@ -5,7 +5,10 @@
 //! everything here is tested without spawning it.
 
 use crate::{Claim, Results, ScenarioResult, Section, Verdict, render_markdown, sections_timed};
-use eccentric_sim::output::{OutputError, write_outputs};
+use eccentric_sim::output::{
+    OUTPUT_KINDS, OutputError, add_to_manifest, io, prepare_output_dir, write_all_or_nothing,
+    write_outputs,
+};
 use eccentric_sim::scenario::{Run, Scenario, ScenarioError};
 use rayon::prelude::*;
 use std::collections::BTreeSet;
@@ -63,6 +66,15 @@ pub enum ReproduceError {
         /// The cause.
         source: OutputError,
     },
+    /// An output folder is not one this tool may write into (a file, or a folder with
+    /// files no earlier run listed, without `force`), or the report could not be staged.
+    #[error("{context}: {source}")]
+    Folder {
+        /// What was being done.
+        context: &'static str,
+        /// The cause.
+        source: OutputError,
+    },
     /// The report could not be written.
     #[error("writing {}: {source}", path.display())]
     Write {
@@ -82,6 +94,10 @@ impl ReproduceError {
                 | ReproduceError::NoScenarioFile(_)
                 | ReproduceError::Scenario(_)
                 | ReproduceError::DuplicateName { .. }
+                | ReproduceError::Folder {
+                    source: OutputError::Stale { .. } | OutputError::NotADirectory { .. },
+                    ..
+                }
         )
     }
 }
@@ -155,9 +171,14 @@ impl Reproduction {
 /// scenario's outputs to `out/<name>/` and the report to `out/report.md` (through a
 /// temporary file, so a failed run leaves no half-written report). `progress` is called
 /// once per scenario, in name order, as its outputs are written.
+///
+/// Every output folder is checked before anything is simulated
+/// ([`prepare_output_dir`]): a folder holding files of the outputs' kinds that no earlier
+/// run listed in its manifest is refused unless `force` (which removes them).
 pub fn reproduce(
     scenarios: &Path,
     out: &Path,
+    force: bool,
     mut progress: impl FnMut(&ScenarioTiming),
 ) -> Result<Reproduction, ReproduceError> {
     let mut files: Vec<PathBuf> = std::fs::read_dir(scenarios)
@@ -185,6 +206,13 @@ pub fn reproduce(
                 dir: scenarios.to_owned(),
             });
         }
+    }
+    let folder = |context| move |source| ReproduceError::Folder { context, source };
+    let started = std::time::SystemTime::now();
+    prepare_output_dir(out, force).map_err(folder("preparing the output folder"))?;
+    for s in &parsed {
+        prepare_output_dir(&out.join(&s.name), force)
+            .map_err(folder("preparing the output folder"))?;
     }
     let start = Instant::now();
     let done: Vec<(Scenario, Vec<Run>, f64)> = parsed
@@ -252,9 +280,30 @@ pub fn reproduce(
     let secs: Vec<Section> = timed.into_iter().map(|(s, _)| s).collect();
     let md = render_markdown(&secs, &results);
     let report = out.join("report.md");
-    let tmp = out.join(".report.md.partial");
-    std::fs::write(&tmp, md).map_err(write_err(&tmp))?;
-    std::fs::rename(&tmp, &report).map_err(write_err(&report))?;
+    write_all_or_nothing(out, "report", |staging| {
+        let p = staging.join("report.md");
+        std::fs::write(&p, md).map_err(io(&p))?;
+        Ok::<_, OutputError>(vec![PathBuf::from("report.md")])
+    })
+    .map_err(folder("writing the report"))?;
+    // The report's figures are drawn into `out` while it is measured: list them too, so
+    // that the next run into this folder knows them as its own.
+    let figures: Vec<PathBuf> = std::fs::read_dir(out)
+        .map_err(write_err(out))?
+        .flatten()
+        .filter(|e| {
+            let p = e.path();
+            p.is_file()
+                && p.extension()
+                    .and_then(|x| x.to_str())
+                    .is_some_and(|x| OUTPUT_KINDS.contains(&x))
+                && e.metadata()
+                    .and_then(|m| m.modified())
+                    .is_ok_and(|m| m >= started)
+        })
+        .map(|e| PathBuf::from(e.file_name()))
+        .collect();
+    add_to_manifest(out, &figures).map_err(folder("writing the report"))?;
     Ok(Reproduction {
         sections: secs,
         report,
@@ -298,12 +347,12 @@ mod tests {
     fn an_empty_folder_and_a_duplicate_name_are_input_errors() {
         let dir = tempfile::tempdir().unwrap();
         let out = tempfile::tempdir().unwrap();
-        let e = reproduce(dir.path(), out.path(), |_| {}).unwrap_err();
+        let e = reproduce(dir.path(), out.path(), false, |_| {}).unwrap_err();
         assert!(matches!(e, ReproduceError::NoScenarioFile(_)) && e.is_input());
         for f in ["a.toml", "b.toml"] {
             std::fs::copy(repo("scenarios/aec-simulation.toml"), dir.path().join(f)).unwrap();
         }
-        let e = reproduce(dir.path(), out.path(), |_| {}).unwrap_err();
+        let e = reproduce(dir.path(), out.path(), false, |_| {}).unwrap_err();
         assert!(matches!(e, ReproduceError::DuplicateName { .. }) && e.is_input());
         assert!(e.to_string().contains("b.toml"), "{e}");
         assert!(!out.path().join("report.md").exists());
@@ -319,7 +368,7 @@ mod tests {
         .unwrap();
         let out = tempfile::tempdir().unwrap();
         let mut seen = Vec::new();
-        let r = reproduce(dir.path(), out.path(), |t| seen.push(t.name.clone())).unwrap();
+        let r = reproduce(dir.path(), out.path(), false, |t| seen.push(t.name.clone())).unwrap();
         assert_eq!(seen, ["aec-simulation"]);
         assert_eq!(r.sections.len(), 1);
         assert!(r.claims().count() > 0);
