@@ -280,6 +280,23 @@ pub fn simulate(
     if let Trigger::Angle { .. } = controller.trigger() {
         return angle::run(plant, reference, sensor, controller, sim, None);
     }
+    sampled_by_time(plant, reference, sensor, controller, sim, None)
+}
+
+/// The time-triggered loop. With `dense = Some((trace, m))`, each sample interval is
+/// integrated as `m` equal pieces and the plant's base columns are recorded at every
+/// piece's end (and at every sample), the command held: the speed between samples, which
+/// the compensator never sees. The pieces change the integration (each piece is advanced
+/// as the whole interval would be), so a dense run is its own run, not the plain run with
+/// more rows.
+fn sampled_by_time(
+    plant: &dyn Plant,
+    reference: &Reference,
+    sensor: SensorConfig,
+    controller: &mut dyn Controller,
+    sim: &Simulation,
+    mut dense: Option<(&mut TimeResponse, u32)>,
+) -> Simulated {
     let kind = plant.kind();
     let base = base_columns(kind);
     let mut specs = base.to_vec();
@@ -310,6 +327,9 @@ pub fn simulate(
         );
         controller.telemetry(tail);
         trace.push(&row);
+        if let Some((d, _)) = dense.as_mut() {
+            d.push(&row[..base.len()]);
+        }
 
         if !u.is_finite() || u.abs() > limit {
             stop = Some(Stop {
@@ -323,7 +343,27 @@ pub fn simulate(
         }
         held = u;
         let mut f = crate::plant::Held { plant, u };
-        if let Err(e) = solver.advance(&mut f, t, (k + 1) as f64 * h, &mut x) {
+        let t1 = (k + 1) as f64 * h;
+        let advanced = match dense.as_mut() {
+            None => solver.advance(&mut f, t, t1, &mut x),
+            Some((d, m)) => (1..=*m).try_for_each(|j| {
+                let a = t + f64::from(j - 1) * h / f64::from(*m);
+                let b = if j == *m {
+                    t1
+                } else {
+                    t + f64::from(j) * h / f64::from(*m)
+                };
+                solver.advance(&mut f, a, b, &mut x)?;
+                if j < *m {
+                    let s1 = plant.signals_held(b, &x, u);
+                    d.push(
+                        base_row(kind, b, &s1, reference.at(b).velocity, u, &measured).as_slice(),
+                    );
+                }
+                Ok(())
+            }),
+        };
+        if let Err(e) = advanced {
             stop = Some(Stop {
                 t,
                 reason: StopReason::Integrator(e),
@@ -339,6 +379,45 @@ pub fn simulate(
         }
     }
     Simulated { trace, stop }
+}
+
+/// A run with the speed between samples: for a time-triggered compensator, each sample
+/// interval integrated in `pieces` equal parts with the plant's base columns recorded at
+/// each (see [`sampled_by_time`]; `pieces = 1` is the plain run); for an angle-triggered
+/// one, at every integration step (as [`simulate_dense`]). The dense trace holds the
+/// samples' rows too.
+pub fn simulate_between(
+    plant: &dyn Plant,
+    reference: &Reference,
+    sensor: SensorConfig,
+    controller: &mut dyn Controller,
+    sim: &Simulation,
+    pieces: u32,
+) -> (Simulated, TimeResponse) {
+    let rows = (sim.intervals() + 1).saturating_mul(pieces.max(1) as usize);
+    let mut dense = TimeResponse::new(base_columns(plant.kind()).to_vec(), rows);
+    let r = if let Trigger::Angle { .. } = controller.trigger() {
+        angle::run(plant, reference, sensor, controller, sim, Some(&mut dense))
+    } else {
+        // RK4's substeps are shared among the pieces, so that `pieces` dividing
+        // `substeps` takes the plain run's steps at the plain run's points.
+        let pieces = pieces.max(1);
+        let mut per_piece = sim.clone();
+        if let crate::ode::Integrator::Rk4 { substeps } = sim.integrator {
+            per_piece.integrator = crate::ode::Integrator::Rk4 {
+                substeps: substeps.div_ceil(pieces).max(1),
+            };
+        }
+        sampled_by_time(
+            plant,
+            reference,
+            sensor,
+            controller,
+            &per_piece,
+            Some((&mut dense, pieces)),
+        )
+    };
+    (r, dense)
 }
 
 /// [`simulate`], and for an angle-triggered compensator also the dense trace: the plant's
@@ -492,6 +571,38 @@ mod tests {
         assert!(matches!(stop.reason, StopReason::CommandDiverged { u } if u.is_nan()));
         assert_eq!(stop.reason.to_string(), "the command diverged (u = NaN)");
         assert_eq!(r.trace.len(), 7);
+    }
+
+    /// With `pieces` dividing the RK4 substeps, the between-sample run takes the plain
+    /// run's steps: its samples are the plain run's rows (to the rounding of the piece
+    /// boundaries), and it records `pieces` rows an interval.
+    #[test]
+    fn the_between_sample_run_is_the_plain_run_with_more_rows() {
+        let plant = RigidRotor {
+            inertia: 0.1,
+            disturbance: Disturbance::Position(HarmonicSeries::single(0.2, 3.0, 0.3)),
+            initial_position: 0.0,
+            initial_velocity: 2.0,
+        };
+        let reference = Reference::Constant { value: 2.0 };
+        let s = sim(1e-3, 0.5, 4);
+        let mut a = OpenLoop;
+        let plain = simulate(&plant, &reference, SensorConfig::default(), &mut a, &s);
+        let mut b = OpenLoop;
+        let (r, dense) =
+            simulate_between(&plant, &reference, SensorConfig::default(), &mut b, &s, 4);
+        assert_eq!(dense.len(), 4 * (plain.trace.len() - 1) + 1);
+        let (vp, vd) = (
+            plain.trace.column("velocity").unwrap(),
+            dense.column("velocity").unwrap(),
+        );
+        for (k, v) in vp.iter().enumerate() {
+            assert!(
+                (v - vd[4 * k]).abs() <= 1e-12 * v.abs().max(1.0),
+                "sample {k}"
+            );
+        }
+        assert_eq!(r.trace.len(), plain.trace.len());
     }
 
     #[test]

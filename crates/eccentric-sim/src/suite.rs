@@ -4,9 +4,15 @@
 //! Each (case, method) row reports, over the scenario's `late` window (`[metrics]`
 //! windows; the last quarter of the run without one):
 //!
-//! * `rms`, `peak`: RMS and peak of the speed error `e = v_d − v` (rad/s) at the samples;
+//! * `rms`, `peak`: RMS and peak of the speed error `e = v_d − v` (rad/s), measured
+//!   *between* the samples as well as at them: a time-sampled method's run is integrated
+//!   in [`PIECES_PER_SAMPLE`] pieces an interval with the plant recorded at each, an
+//!   angle-sampled one's at every integration step ([`simulate_between`]); the RMS is
+//!   weighted by the time each point stands for. At the samples alone, a method that
+//!   zeroes the error there (the harmonic AFC, the repetitive controller) would show the
+//!   error it never sees as none;
 //! * `reduction`: the RMS of the case's `pi` row over this row's (1 for the PI itself);
-//! * `effort`: the RMS of the command `u` (N m);
+//! * `effort`: the RMS of the command `u` at the samples (N m);
 //! * `calibration_s`: the simulated time of the table's calibration (empty otherwise);
 //! * `settling_s`: after the case's change (a drift's start or a load step), how long
 //!   until `|e|` stays below twice the late window's peak (empty without a change);
@@ -20,6 +26,7 @@
 
 use crate::controller::Sample;
 use crate::scenario::{ControllerSpec, PlantSpec, Scenario, ScenarioError};
+use crate::simulate::simulate_between;
 use crate::spectrum::order_spectrum;
 use eccentric::{Measurement, Setpoint};
 use rayon::prelude::*;
@@ -143,20 +150,53 @@ pub fn run(scenarios: &[Scenario], tick: &(dyn Fn() + Sync)) -> Vec<Row> {
     rows
 }
 
+/// Pieces each sample interval of a time-sampled method is measured in: the speed
+/// between samples, where the command is held and the compensator cannot see. 4 divides
+/// the suite's RK4 substeps, so the measured run takes the plain run's steps.
+pub const PIECES_PER_SAMPLE: u32 = 4;
+
 fn case(s: &Scenario, c: &ControllerSpec) -> Row {
-    let result = s.run_one(c);
-    let trace = &result.trace;
+    let mut k = c.kind.build();
+    let (result, dense) = simulate_between(
+        s.plant.plant(),
+        &s.reference,
+        s.sensor,
+        k.as_mut(),
+        &s.simulation,
+        PIECES_PER_SAMPLE,
+    );
     let (a, b) = late_window(s);
+    // The command and its effort at the samples; the speed error between them too.
+    let ts = result.trace.t();
+    let u = result.trace.column("u").unwrap_or(&[]);
+    let (ulo, uhi) = (
+        ts.partition_point(|&tt| tt < a),
+        ts.partition_point(|&tt| tt <= b),
+    );
+    let u_late = &u[ulo.min(u.len())..uhi.max(ulo).min(u.len())];
+    let effort = (u_late.iter().map(|v| v * v).sum::<f64>() / u_late.len().max(1) as f64).sqrt();
+    let trace = &dense;
     let t = trace.t();
     let col = |name: &str| trace.column(name).unwrap_or(&[]);
-    let (e, u, x, v) = (col("error"), col("u"), col("position"), col("velocity"));
+    let (e, x, v) = (col("error"), col("position"), col("velocity"));
     let lo = t.partition_point(|&tt| tt < a);
     let hi = t.partition_point(|&tt| tt <= b).max(lo);
+    // Weighted by the time each point stands for (the angle-sampled methods' points are
+    // their integration steps, not evenly spaced).
     let rms = |y: &[f64]| {
-        let y = &y[lo.min(y.len())..hi.min(y.len())];
-        (y.iter().map(|v| v * v).sum::<f64>() / y.len().max(1) as f64).sqrt()
+        let (mut sum, mut span) = (0.0, 0.0);
+        for k in lo..hi.min(y.len()).min(t.len()).saturating_sub(1) {
+            let dt = t[k + 1] - t[k];
+            sum += y[k] * y[k] * dt;
+            span += dt;
+        }
+        if span > 0.0 {
+            (sum / span).sqrt()
+        } else {
+            f64::NAN
+        }
     };
-    let complete = result.stop.is_none() && hi > lo;
+    let complete = result.stop.is_none() && hi > lo + 1;
     let peak = e[lo.min(e.len())..hi.min(e.len())]
         .iter()
         .fold(0.0f64, |m, v| m.max(v.abs()));
@@ -189,7 +229,7 @@ fn case(s: &Scenario, c: &ControllerSpec) -> Row {
         rms: if complete { rms(e) } else { f64::NAN },
         peak: if complete { peak } else { f64::NAN },
         reduction: f64::NAN,
-        effort: rms(u),
+        effort,
         calibration_s: cost.calibration_time,
         settling_s: if complete { settling_s } else { None },
         memory_bytes: cost.memory_bytes,

@@ -178,9 +178,19 @@ fn traces() -> [(&'static str, TimeResponse); 3] {
 fn the_reference_loops_reject_the_cogging_and_survive_the_bad_sample() {
     let traces = traces();
     for (name, trace) in &traces {
-        let faults = trace.column("faults").expect("the PI's fault count");
-        assert_eq!(faults[BAD_SAMPLE - 1], 0.0, "{name}");
-        assert_eq!(*faults.last().unwrap(), 1.0, "{name}: one refused sample");
+        // The sample is refused once, by whichever layer checks it first (the harmonic
+        // AFC checks its whole input before its speed loop runs; the table leaves the
+        // setpoint to the PI): the fault counts of all layers add up to one.
+        let counters: Vec<&[f64]> = trace
+            .specs()
+            .iter()
+            .filter(|c| c.name.ends_with("faults"))
+            .map(|c| trace.column(&c.name).expect("listed"))
+            .collect();
+        assert!(!counters.is_empty(), "{name}: a fault count");
+        let total = |k: usize| counters.iter().map(|c| c[k]).sum::<f64>();
+        assert_eq!(total(BAD_SAMPLE - 1), 0.0, "{name}");
+        assert_eq!(total(trace.len() - 1), 1.0, "{name}: one refused sample");
         assert!(
             trace.column("u").unwrap().iter().all(|u| u.is_finite()),
             "{name}"
