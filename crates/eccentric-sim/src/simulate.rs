@@ -402,7 +402,7 @@ pub fn simulate_between(
         // RK4's substeps are shared among the pieces, so that `pieces` dividing
         // `substeps` takes the plain run's steps at the plain run's points.
         let pieces = pieces.max(1);
-        let mut per_piece = sim.clone();
+        let mut per_piece = *sim;
         if let crate::ode::Integrator::Rk4 { substeps } = sim.integrator {
             per_piece.integrator = crate::ode::Integrator::Rk4 {
                 substeps: substeps.div_ceil(pieces).max(1),
