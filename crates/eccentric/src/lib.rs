@@ -433,6 +433,27 @@ pub(crate) mod testing {
         out
     }
 
+    /// Which measured signal a fault corrupts: the velocity (`0`), the angle (`1`), or
+    /// both (`2`). The angle-reading compensators (the lookup table, the harmonic AFC)
+    /// are tested on all three.
+    pub(crate) fn corrupt_motion<T: Float>(
+        target: usize,
+    ) -> impl Fn(VelocityInput<T>, Corruption, VelocityInput<T>) -> VelocityInput<T> {
+        move |input, c, before| {
+            let mut out = input;
+            if target != 1 {
+                out = corrupt_velocity(out, c, before);
+            }
+            if target != 0 {
+                out.measurement.position = T::of(c.apply(
+                    input.measurement.position.as_f64(),
+                    before.measurement.position.as_f64(),
+                ));
+            }
+            out
+        }
+    }
+
     /// The same sample in `f64` and in `T`.
     pub(crate) fn convert<T: Float>(input: &VelocityInput<f64>) -> VelocityInput<T> {
         VelocityInput {

@@ -723,25 +723,13 @@ fn recovery<T: Float>(
     first: usize,
     faults: &[testing::Corruption],
 ) -> testing::Recovery {
-    use testing::{RigidPlant, corrupt_velocity, fault_recovery};
+    use testing::{RigidPlant, fault_recovery};
     fault_recovery(
         &robust::<T>(checked),
         HarmonicAfcState::new(PiState::default()),
         RigidPlant::new(),
         |p, k| p.input(k),
-        move |input: VelocityInput<T>, c: testing::Corruption, before: VelocityInput<T>| {
-            let mut out = input;
-            if target != 1 {
-                out = corrupt_velocity(out, c, before);
-            }
-            if target != 0 {
-                out.measurement.position = T::of(c.apply(
-                    input.measurement.position.as_f64(),
-                    before.measurement.position.as_f64(),
-                ));
-            }
-            out
-        },
+        testing::corrupt_motion(target),
         |p, u| p.advance(u),
         3000,
         first,
