@@ -1023,10 +1023,17 @@ type TableCore = LookupTableConfig<Inner, Vec<f64>, f64>;
 
 impl Exposed for TableCore {
     fn field_names(state: &LookupTableState<Box<dyn Stepper>, f64>) -> Vec<&'static str> {
-        state.inner.field_names()
+        let mut names = state.inner.field_names();
+        names.push("table_fault_kind");
+        names
     }
     fn field(state: &LookupTableState<Box<dyn Stepper>, f64>, name: &str) -> Option<Num> {
-        state.inner.field(name)
+        match name {
+            // The table's own record: the angle and speed it reads, checked before the
+            // inner loop runs.
+            "table_fault_kind" => Some(Num::Text(fault_kind_name(state.fault.last_kind))),
+            _ => state.inner.field(name),
+        }
     }
 }
 
@@ -1039,13 +1046,19 @@ impl Exposed for HarmonicCore {
     fn field_names(
         state: &HarmonicAfcState<Box<dyn Stepper>, f64, HARMONIC_AFC_MAX_ORDERS>,
     ) -> Vec<&'static str> {
-        state.inner.field_names()
+        let mut names = state.inner.field_names();
+        names.push("afc_fault_kind");
+        names
     }
     fn field(
         state: &HarmonicAfcState<Box<dyn Stepper>, f64, HARMONIC_AFC_MAX_ORDERS>,
         name: &str,
     ) -> Option<Num> {
-        state.inner.field(name)
+        match name {
+            // The AFC's own record: its whole input, checked before the inner loop runs.
+            "afc_fault_kind" => Some(Num::Text(fault_kind_name(state.fault.last_kind))),
+            _ => state.inner.field(name),
+        }
     }
 }
 

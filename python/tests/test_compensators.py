@@ -222,8 +222,10 @@ def replay(c, tr, columns):
         got["u"].append(c.update(math.nan if k == BAD_SAMPLE else vd, 0.0, x, v))
         for name in columns:
             got[name].append(getattr(c, name))
-        if k == BAD_SAMPLE:  # the PI refuses a reference that is not finite, holds
-            assert c.fault == 1.0 and c.fault_kind == "not_finite"
+        if k == BAD_SAMPLE:  # refused, and held, by the first layer that checks it
+            pre = "afc_" if isinstance(c, eccentric.HarmonicAfc) else ""
+            assert getattr(c, pre + "fault") == 1.0
+            assert getattr(c, pre + "fault_kind") == "not_finite"
     return got
 
 
@@ -252,11 +254,14 @@ def test_harmonic_afc_replays_the_rust_loop_bit_for_bit(rust_reference):
     tr = rust_reference["harmonic_afc"]
     afc = eccentric.HarmonicAfc(orders=[12, 18], inner=pi_loop(), inertia=J, gain=8.0,
                                 gain_per_radian=2.0, amplitude_limit=1.0)
-    names = ["a_12", "b_12", "a_18", "b_18", "afc_feedforward", "afc_error", "afc_rate", "faults"]
+    names = ["a_12", "b_12", "a_18", "b_18", "afc_feedforward", "afc_error", "afc_rate",
+             "faults", "afc_faults"]
     got = replay(afc, tr, names)
     for name in ["u", *names]:
         assert same_bits_or_nan(got[name], tr[name]), name
-    assert np.isnan(tr["afc_error"][BAD_SAMPLE]) and not np.isnan(tr["afc_error"]).sum() > 1
+    # The bad sample is refused by the AFC as a whole: no NaN reaches its error or its
+    # coefficients, and its own record counts it.
+    assert not np.isnan(tr["afc_error"]).any() and tr["afc_faults"][BAD_SAMPLE] == 1.0
     # a cos + b sin = A cos(kx + Φ): the estimates head for (A cos Φ, −A sin Φ).
     assert abs(afc.a_12 - 0.02 * math.cos(0.3)) < 0.2 * 0.02
     assert abs(afc.b_12 + 0.02 * math.sin(0.3)) < 0.2 * 0.02
@@ -311,19 +316,23 @@ def test_every_compensator_reads_its_fault_record():
     ]
     for c, (vd, ad, x) in cases:
         # The feedforward checks its reference (it reads nothing else) and names its
-        # record apart from the compensator's it is added to. The table and the harmonic
-        # AFC read the measurement outside their PI's check (a NaN measurement reaches
-        # their command: not held), so they get a bad reference, which the PI refuses.
+        # record apart from the compensator's it is added to; so do the table and the
+        # harmonic AFC, which check the angle and speed they read before their PI runs.
         ff = isinstance(c, eccentric.FrictionFeedforward)
         wrapper = isinstance(c, (eccentric.LookupTable, eccentric.HarmonicAfc))
-        pre = "feedforward_" if ff else ""
+        pre = {
+            eccentric.FrictionFeedforward: "feedforward_",
+            eccentric.LookupTable: "table_",
+            eccentric.HarmonicAfc: "afc_",
+        }.get(type(c), "")
         record = lambda: tuple(getattr(c, pre + n) for n in ("faults", "fault", "fault_kind"))
         assert record() == (0.0, 0.0, None), type(c).__name__
         good = c.update(vd, ad, x, 10.0)
-        if ff or wrapper:
+        if ff:
             held = c.update(math.nan, ad, x, 10.0)
         else:
             held = c.update(vd, ad, x, math.inf)
+        assert not wrapper or c.faults == 0.0  # refused before the PI saw it
         assert record() == (1.0, 1.0, "not_finite"), type(c).__name__
         assert held == good, type(c).__name__  # the last good command, held
         assert pre + "fault_kind" in c.fields and math.isfinite(c.update(vd, ad, x, 10.0))

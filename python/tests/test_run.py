@@ -71,7 +71,9 @@ def test_files_only_with_out(cli, in_repo, tmp_path):
     mine, theirs = tmp_path / "python", tmp_path / "cli"
     eccentric.run("scenarios/aec-simulation.toml", out=mine)
     cli("run", "scenarios/aec-simulation.toml", "--out", str(theirs), "-q")
-    assert sorted(p.name for p in mine.iterdir()) == ["aec.csv", "aec.png", "metrics.json"]
+    # The outputs, and the manifest that lets the next run into the folder know them.
+    assert sorted(p.name for p in mine.iterdir()) == [
+        ".eccentric-outputs", "aec.csv", "aec.png", "metrics.json"]
     assert (mine / "aec.csv").read_bytes() == (theirs / "aec.csv").read_bytes()
     assert (mine / "metrics.json").read_bytes() == (theirs / "metrics.json").read_bytes()
 

@@ -254,6 +254,13 @@ class LookupTable(VelocityCompensator):
 
     table_value: float
     """t(x) (N m), the table value added to the last command."""
+    table_fault: float
+    """1.0 if the table refused the last sample (a non-finite or implausible angle or
+    speed: its last good command held, the inner loop not run), else 0.0."""
+    table_faults: float
+    """Samples the table refused so far."""
+    table_fault_kind: Optional[FaultKind]
+    """Why the table refused its last refused sample (``None`` until one is)."""
     table_bin: float
     """The entry read at the last sample (the left one of a linear read)."""
     integral: float
@@ -290,6 +297,13 @@ class HarmonicAfc(VelocityCompensator):
     """The feedforward added to the last command (N m)."""
     afc_error: float
     """y = v_m − v_d (rad/s), the error adapted on."""
+    afc_fault: float
+    """1.0 if the AFC refused the last sample (any non-finite or implausible input: its
+    last good command held, the coefficients and the inner loop untouched), else 0.0."""
+    afc_faults: float
+    """Samples the AFC refused so far."""
+    afc_fault_kind: Optional[FaultKind]
+    """Why the AFC refused its last refused sample (``None`` until one is)."""
     afc_rate: float
     """g_eff = min(g, gain_per_radian |v|) (1/s) of the last sample."""
     integral: float
