@@ -433,6 +433,34 @@ pub(crate) mod testing {
         out
     }
 
+    /// [`fault_recovery`] of an angle-reading velocity compensator on the [`RigidPlant`]
+    /// (3000 samples), the faults applied by [`corrupt_motion`] to the velocity (`target`
+    /// 0), the angle (1) or both (2).
+    pub(crate) fn rigid_motion_recovery<T, C>(
+        config: &C,
+        state: C::State,
+        target: usize,
+        first: usize,
+        faults: &[Corruption],
+    ) -> Recovery
+    where
+        T: Float,
+        C: Compensator<T, Input = VelocityInput<T>>,
+        C::State: Clone,
+    {
+        fault_recovery(
+            config,
+            state,
+            RigidPlant::new(),
+            |p, k| p.input(k),
+            corrupt_motion(target),
+            |p, u| p.advance(u),
+            3000,
+            first,
+            faults,
+        )
+    }
+
     /// Which measured signal a fault corrupts: the velocity (`0`), the angle (`1`), or
     /// both (`2`). The angle-reading compensators (the lookup table, the harmonic AFC)
     /// are tested on all three.

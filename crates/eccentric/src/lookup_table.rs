@@ -880,15 +880,10 @@ mod tests {
         first: usize,
         faults: &[testing::Corruption],
     ) -> testing::Recovery {
-        use testing::{RigidPlant, fault_recovery};
-        fault_recovery(
+        testing::rigid_motion_recovery(
             &robust::<T>(checked),
             LookupTableState::new(PiState::default()),
-            RigidPlant::new(),
-            |p, k| p.input(k),
-            testing::corrupt_motion(target),
-            |p, u| p.advance(u),
-            3000,
+            target,
             first,
             faults,
         )

@@ -723,15 +723,10 @@ fn recovery<T: Float>(
     first: usize,
     faults: &[testing::Corruption],
 ) -> testing::Recovery {
-    use testing::{RigidPlant, fault_recovery};
-    fault_recovery(
+    testing::rigid_motion_recovery(
         &robust::<T>(checked),
         HarmonicAfcState::new(PiState::default()),
-        RigidPlant::new(),
-        |p, k| p.input(k),
-        testing::corrupt_motion(target),
-        |p, u| p.advance(u),
-        3000,
+        target,
         first,
         faults,
     )
