@@ -136,10 +136,21 @@
 //! such sample sets [`RepetitiveState::guarded`] and counts in
 //! [`RepetitiveState::guard_count`]. As `ω → 0+` the factor `e^{AΔθ/ω} → 0` and the
 //! command tends to `ũ_i/β g` (for eq. (22): `u → ũ`), so the guard is continuous. A
-//! non-finite measurement, reference or result never enters the delay lines: the previous
-//! command is held and [`RepetitiveState::fault`] counts it ([`crate::fault`], shared by
-//! every compensator). The command is therefore always finite. `output_limit` clamps it
-//! (the memory is not protected against windup while clamped; the paper has no limit).
+//! non-finite measurement or reference never enters the delay lines and
+//! [`RepetitiveState::fault`] counts it ([`crate::fault`], shared by every compensator):
+//! the sample is computed as if the speed had read the reference, `ω_i := r_i` (the last
+//! finite reference if `r_i` is not finite) — what the converged loop reads, so the
+//! memory's periodic feedforward goes on while the sensor is not believed, and in the
+//! converged loop a refused sample changes the command only by the tracking error it
+//! did not see. Holding the last command instead (as this did before) is a constant
+//! command for as long as the fault lasts: a burst of refusals with a few plausible
+//! samples between them made the inner loop answer each accepted sample, taken after a
+//! gap, with a larger command (11.9, 40.2, then −65.6 against 16–24 fault-free), and the
+//! last one, held, ran the shaft backwards out of the plausible range, where every sample
+//! was refused and the command held for good (`a_long_interleaved_nan_burst_recovers`).
+//! A non-finite result (overflow) holds the previous command. The command is therefore
+//! always finite. `output_limit` clamps it (the memory is not protected against windup
+//! while clamped; the paper has no limit).
 //!
 //! With a plausibility check ([`RepetitiveConfig::with_plausibility`]: the plausible
 //! speed range, and the largest acceleration times the predicted interval `τ` of the last
@@ -570,14 +581,33 @@ impl<T: Float, C: AsRef<[T]>, S> RepetitiveConfig<T, C, S> {
         } else {
             Some(FaultKind::NotFinite)
         };
-        if let Some(kind) = refused {
-            state.fault.reject(kind, dt);
-            self.skip(state, r);
-            return state.u;
-        }
         let lens = self.lens();
         let [lm, lw, lr, _] = lens;
         let offsets = [0, lm, lm + lw, lm + lw + lr];
+        // A refused sample is replaced by what the converged loop would read: the
+        // reference (the last finite one if this one is not). See `substitute`.
+        let (r, w) = match refused {
+            None => (r, w),
+            Some(kind) => {
+                state.fault.reject(kind, dt);
+                if !state.primed {
+                    return state.u;
+                }
+                let r = if r.is_finite() {
+                    r
+                } else {
+                    let hr = state.heads[2];
+                    let last = lm + lw + (hr + lr - 1) % lr;
+                    state
+                        .buffer
+                        .as_ref()
+                        .get(last)
+                        .copied()
+                        .unwrap_or(T::zero())
+                };
+                (r, r)
+            }
+        };
         if !state.primed {
             let buf = state.buffer.as_mut();
             for (j, slot) in buf.iter_mut().enumerate() {
@@ -626,7 +656,9 @@ impl<T: Float, C: AsRef<[T]>, S> RepetitiveConfig<T, C, S> {
         let limit = self.params.output_limit;
         let u = inner.u.max(-limit).min(limit);
         if !(memory.is_finite() && u_tilde.is_finite() && u.is_finite()) {
-            state.fault.reject(FaultKind::Result, dt);
+            if refused.is_none() {
+                state.fault.reject(FaultKind::Result, dt);
+            }
             self.skip(state, r);
             return state.u;
         }
@@ -641,7 +673,9 @@ impl<T: Float, C: AsRef<[T]>, S> RepetitiveConfig<T, C, S> {
         if inner.guarded {
             state.guard_count = state.guard_count.saturating_add(1);
         }
-        state.fault.accept(w);
+        if refused.is_none() {
+            state.fault.accept(w);
+        }
         u
     }
 }
@@ -666,12 +700,12 @@ impl<T: Float, C: AsRef<[T]>, S: AsRef<[T]> + AsMut<[T]>> RepetitiveConfig<T, C,
         }
     }
 
-    /// A refused sample still marks `Δθ` of rotation: the delay lines advance, so that
-    /// they stay aligned with the shaft angle, with values that change nothing — the
-    /// memory keeps its slot (`m_i = m_{i−L}`), the speed is taken as the target `ũ`
-    /// (no tracking error to correct one period later), `d̂ = 0`, and the reference is
-    /// the last one when this one is not finite. Before the first sample nothing is
-    /// aligned yet and nothing moves.
+    /// A sample whose result is not finite still marks `Δθ` of rotation: the delay lines
+    /// advance, so that they stay aligned with the shaft angle, with values that change
+    /// nothing — the memory keeps its slot (`m_i = m_{i−L}`), the speed is taken as the
+    /// target `ũ` (no tracking error to correct one period later), `d̂ = 0`, and the
+    /// reference is the last one when this one is not finite — and the previous command
+    /// is held. Before the first sample nothing is aligned yet and nothing moves.
     fn skip(&self, state: &mut RepetitiveState<T, S>, r: T) {
         if !state.primed {
             return;
@@ -1217,31 +1251,86 @@ mod tests {
         assert!((nl.inner_loop(25.0, 20.0).u - c.inner_loop(25.0, 20.0).u).abs() < 1e-9);
     }
 
+    /// A refused sample is the sample that read the reference: the same command, the
+    /// same delay lines and estimates, bit for bit; only the fault record differs. With
+    /// a non-finite reference, the last finite one stands in for both.
     #[test]
-    fn a_fault_holds_the_last_command_and_leaves_the_memory_alone() {
+    fn a_refused_sample_is_computed_as_if_the_speed_read_the_reference() {
         let c = config::<f64>(k2_example());
-        let mut s = state(&c);
-        let sp = Setpoint {
-            velocity: 10.0,
+        let sp = |r| Setpoint {
+            velocity: r,
             acceleration: 0.0,
         };
         let m = |w| Measurement {
             position: 0.0,
             velocity: w,
         };
-        let u1 = c.update(&mut s, VelocityInput::new(sp, m(9.0)));
-        let before = s.clone();
-        let u2 = c.update(&mut s, VelocityInput::new(sp, m(f64::NAN)));
-        assert_eq!(u1, u2);
-        assert_eq!(s.fault.count, 1);
-        // The lines advance (the shaft turned Δθ), the memory keeps its slot.
-        let l = c.period_samples();
-        for line in 0..4 {
-            assert_ne!(s.heads[line], before.heads[line], "line {line}");
+        let mut s = state(&c);
+        for (k, w) in [9.0, 9.4, 9.9, 10.3].into_iter().enumerate() {
+            c.update(&mut s, VelocityInput::new(sp(10.0 + 0.1 * k as f64), m(w)));
         }
-        assert_eq!(s.buffer[before.heads[0]], before.buffer[before.heads[0]]);
-        assert_eq!(s.buffer[l + before.heads[1]], before.u_tilde);
-        assert_eq!(s.u_tilde, before.u_tilde);
+        let last_r = 10.3;
+        for (r, w, read) in [
+            (10.5, f64::NAN, 10.5),
+            (10.5, f64::INFINITY, 10.5),
+            (f64::NAN, 9.0, last_r),
+        ] {
+            let mut refused = s.clone();
+            let mut read_r = s.clone();
+            let u = c.update(&mut refused, VelocityInput::new(sp(r), m(w)));
+            let u_ref = c.update(&mut read_r, VelocityInput::new(sp(read), m(read)));
+            assert_eq!(u.to_bits(), u_ref.to_bits(), "r {r} w {w}");
+            assert_eq!(refused.buffer, read_r.buffer);
+            assert_eq!(refused.heads, read_r.heads);
+            assert_eq!(
+                (refused.u_tilde, refused.memory, refused.d_hat),
+                (read_r.u_tilde, read_r.memory, read_r.d_hat)
+            );
+            assert_eq!(refused.fault.count, s.fault.count + 1);
+            // The refused value is not taken as the last good one.
+            assert_eq!(refused.fault.last_good, s.fault.last_good);
+        }
+        // Before the first sample nothing is aligned: nothing moves, the command is 0.
+        let mut fresh = state(&c);
+        assert_eq!(
+            c.update(&mut fresh, VelocityInput::new(sp(10.0), m(f64::NAN))),
+            0.0
+        );
+        assert_eq!(fresh.heads, [0; 4]);
+    }
+
+    /// In the converged loop a refused sample costs only the tracking error it did not
+    /// see: at constant speed the converged loop tracks the reference, so a burst of ten
+    /// NaN changes the commands by less than 1e-6 of their size. The old rule (hold the
+    /// last command) held one value through a burst while the fault-free command swings
+    /// between 16.4 and 23.6 each revolution to cancel the disturbance.
+    #[test]
+    fn refusals_in_the_converged_loop_change_almost_nothing() {
+        let faults = [crate::testing::Corruption::Nan; 10];
+        let c = robust::<f64>(true);
+        let run = |faulty: bool| {
+            let mut s = state(&c);
+            let mut p = AnglePlant { omega: 20.0, i: 0 };
+            let mut out = Vec::new();
+            for k in 0..1800 {
+                let mut input = p.input::<f64>();
+                if faulty && (1500..1510).contains(&k) {
+                    input.measurement.velocity =
+                        faults[k - 1500].apply(input.measurement.velocity, 0.0);
+                }
+                let u = c.update(&mut s, input);
+                out.push(u);
+                p.advance(u);
+            }
+            out
+        };
+        let (clean, faulty) = (run(false), run(true));
+        let scale = clean[1500..].iter().fold(0.0f64, |m, u| m.max(u.abs()));
+        let gap = clean
+            .iter()
+            .zip(&faulty)
+            .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+        assert!(gap <= 1e-6 * scale, "gap {gap:e} of {scale}");
     }
 
     #[test]
@@ -1413,14 +1502,14 @@ mod tests {
         }
     }
 
-    /// An open finding (found by the property above under another seed): a burst of 14
-    /// samples, mostly NaN with three plausible samples between them, leaves the loop in
-    /// another periodic state — the command peaks at 65.6 against 23.8 fault-free and is
-    /// not back within 1 % of the fault-free run in 16 000 samples (444 revolutions). Two
-    /// NaN and a saturated sample alone recover in 38 samples. Kept as a named test, not
-    /// hidden, until the refused-sample path is understood (docs/robustness.md).
+    /// Found by the property above under another seed: a burst of 14 samples, mostly NaN
+    /// with three plausible samples between them. While refused samples held the last
+    /// command, the loop never recovered: each accepted sample, after a gap the inner loop
+    /// did not model, drew a larger command (11.9, 40.2, −65.6), the last one, held, ran
+    /// the shaft backwards out of the plausible range, and every later sample was refused
+    /// (docs/robustness.md). With the refused sample read as the reference it recovers
+    /// within ten revolutions as the property demands.
     #[test]
-    #[ignore = "open finding: see the doc comment and docs/robustness.md"]
     fn a_long_interleaved_nan_burst_recovers() {
         use crate::testing::Corruption::{Glitch, Nan};
         let faults = [
