@@ -10,11 +10,13 @@ use eccentric::aec::{AecConfig, AecState};
 use eccentric::afc::{AfcConfig, AfcState, LtvConfig, LtvState};
 use eccentric::filter::StateSpaceFilter;
 use eccentric::friction::{FrictionFeedforwardConfig, FrictionFeedforwardState};
+use eccentric::harmonic_afc::HarmonicAfcState;
+use eccentric::lookup_table::{LookupTableConfig, LookupTableState};
 use eccentric::pi::{PiConfig, PiState};
 use eccentric::repetitive::{RepetitiveConfig, RepetitiveState};
 use eccentric::{AfcInput, Compensator, FaultKind, FaultState, Mode, VelocityInput};
 use eccentric_sim::controller::{AFC_MAX_ORDER, AfcForm, Controller, Sample, Trigger};
-use eccentric_sim::scenario::{ControllerKind, Scenario};
+use eccentric_sim::scenario::{ControllerKind, HarmonicAfc, Scenario};
 use eccentric_sim::simulate::simulate;
 use eccentric_sim::trace::{ColumnSpec, TimeResponse};
 use std::path::Path;
@@ -76,6 +78,28 @@ const REPETITIVE_COLUMNS: &[ColumnSpec] = &[
     FAULTS,
 ];
 
+const TABLE_COLUMNS: &[ColumnSpec] = &[
+    ColumnSpec::new(
+        "table_value",
+        "N m",
+        "table value t(x) added to the command",
+    ),
+    ColumnSpec::new("table_bin", "-", "table entry read"),
+    ColumnSpec::new(
+        "table_fault",
+        "-",
+        "last sample refused (1) or accepted (0)",
+    ),
+    ColumnSpec::new("table_faults", "-", "samples refused so far"),
+];
+const HARMONIC_AFC_COLUMNS: &[ColumnSpec] = &[
+    ColumnSpec::new("afc_feedforward", "N m", "AFC feedforward"),
+    ColumnSpec::new("afc_error", "rad/s", "error y adapted on"),
+    ColumnSpec::new("afc_rate", "1/s", "adaptation rate g_eff"),
+    ColumnSpec::new("afc_fault", "-", "last sample refused (1) or accepted (0)"),
+    ColumnSpec::new("afc_faults", "-", "samples refused so far"),
+];
+
 /// A command prefilter: the filter, its state, and its own record of refused commands
 /// (a non-finite command is held, as issue 11 asks).
 type Filter = (
@@ -121,6 +145,22 @@ enum Direct {
         config: RepetitiveConfig<f64, Vec<f64>>,
         state: RepetitiveState<f64, Vec<f64>>,
         stall_timeout: f64,
+    },
+    /// The incumbent: the PI with the table's value added (the composition ships in the
+    /// core, so it is called, not re-composed; its columns are spelled out).
+    Table {
+        config: Box<LookupTableConfig<PiConfig<f64>, Vec<f64>, f64>>,
+        state: LookupTableState<PiState<f64>, f64>,
+    },
+    HarmonicAfc {
+        config: Box<HarmonicAfc>,
+        state: Box<
+            HarmonicAfcState<
+                PiState<f64>,
+                f64,
+                { eccentric_sim::scenario::HARMONIC_AFC_MAX_ORDERS },
+            >,
+        >,
     },
 }
 
@@ -182,10 +222,36 @@ impl Oracle {
                 return Self::with(inner, Some((*feedforward, FrictionFeedforwardState::new())));
             }
             ControllerKind::OpenLoop => (Direct::OpenLoop, Vec::new()),
-            // The paper scenarios this test reads (scenarios/*.toml, not scenarios/suite/)
-            // have neither; the suite's rows are checked against the incumbent's figures.
-            ControllerKind::LookupTable { .. } | ControllerKind::HarmonicAfc { .. } => {
-                panic!("no hand-composed oracle for the suite's compensators yet")
+            ControllerKind::LookupTable { pi, prepared, .. } => (
+                Direct::Table {
+                    config: Box::new(LookupTableConfig::new(*pi, prepared.table.clone())),
+                    state: LookupTableState::new(PiState::default()),
+                },
+                [TABLE_COLUMNS, PI_COLUMNS].concat(),
+            ),
+            ControllerKind::HarmonicAfc { config } => {
+                // a_k, b_k of each order, in the configuration's order, then the rest.
+                let mut columns = Vec::new();
+                for &k in config.orders() {
+                    let (a, b) = (format!("a_{k}"), format!("b_{k}"));
+                    columns.push(ColumnSpec {
+                        name: a.into(),
+                        unit: "N m",
+                        label: "cosine coefficient a_k",
+                    });
+                    columns.push(ColumnSpec {
+                        name: b.into(),
+                        unit: "N m",
+                        label: "sine coefficient b_k",
+                    });
+                }
+                columns.extend_from_slice(HARMONIC_AFC_COLUMNS);
+                columns.extend_from_slice(PI_COLUMNS);
+                let direct = Direct::HarmonicAfc {
+                    config: config.clone(),
+                    state: Box::new(HarmonicAfcState::new(PiState::default())),
+                };
+                (direct, columns)
             }
             ControllerKind::Afc { sampled, .. } => {
                 let prefilter = sampled
@@ -332,6 +398,8 @@ impl Controller for Oracle {
                 filtered(prefilter, *u_bar)
             }
             Direct::Repetitive { config, state, .. } => config.update(state, velocity),
+            Direct::Table { config, state } => config.update(state, velocity),
+            Direct::HarmonicAfc { config, state } => config.update(state, velocity),
         }
     }
 
@@ -441,6 +509,25 @@ impl Controller for Oracle {
                     s.fault.count_value(),
                 ]
             }
+            Direct::Table { state, .. } => {
+                let mut v = vec![state.table_value, state.bin as f64];
+                v.extend(faults(&state.fault));
+                v.extend([state.inner.integral, flag(state.inner.saturated)]);
+                v.extend(faults(&state.inner.fault));
+                v
+            }
+            Direct::HarmonicAfc { config, state } => {
+                let mut v: Vec<f64> = state.coefficients[..config.orders().len()]
+                    .iter()
+                    .flatten()
+                    .copied()
+                    .collect();
+                v.extend([state.feedforward, state.error, state.rate]);
+                v.extend(faults(&state.fault));
+                v.extend([state.inner.integral, flag(state.inner.saturated)]);
+                v.extend(faults(&state.inner.fault));
+                v
+            }
         };
         values.truncate(out.len());
         out.copy_from_slice(&values);
@@ -518,4 +605,50 @@ fn every_scenario_trace_is_the_core_called_directly() {
         }
     }
     assert!(runs >= 40, "{runs} runs");
+}
+
+/// The suite's scenarios (scenarios/suite/): the incumbent's lookup table, each
+/// calibration, and the harmonic AFC, through the adapter, are the core called directly.
+/// Only those controllers: the others are the paper scenarios' kinds, checked above.
+#[test]
+fn every_suite_table_and_harmonic_afc_is_the_core_called_directly() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/suite");
+    let mut files: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    files.sort();
+    assert!(files.len() >= 14, "{files:?}");
+    let (mut tables, mut afcs) = (0, 0);
+    for file in files {
+        let s = Scenario::from_file(&file).unwrap();
+        for c in &s.controllers {
+            match c.kind {
+                ControllerKind::LookupTable { .. } => tables += 1,
+                ControllerKind::HarmonicAfc { .. } => afcs += 1,
+                _ => continue,
+            }
+            let ours = s.run_one(c);
+            let mut oracle = Oracle::new(&c.kind);
+            let direct = simulate(
+                s.plant.plant(),
+                &s.reference,
+                s.sensor,
+                &mut oracle,
+                &s.simulation,
+            );
+            let what = format!("{} / {}", s.name, c.name);
+            assert_eq!(ours.trace.specs(), direct.trace.specs(), "{what}");
+            assert_eq!(ours.stop, direct.stop, "{what}");
+            assert!(
+                csv(&ours.trace) == csv(&direct.trace),
+                "{what}: CSV differs"
+            );
+        }
+    }
+    assert!(
+        tables >= 40 && afcs >= 14,
+        "{tables} tables, {afcs} harmonic AFCs"
+    );
 }
