@@ -76,6 +76,129 @@ pub enum Criterion {
         /// Why, after the numbers.
         remark: &'static str,
     },
+    // --- aec_rig section ---
+    /// `low ≤ value ≤ high` on [`Observation::Value`], or for every value of a non-empty
+    /// [`Observation::Values`]; an open side is `±∞`. The text is `rule` with `{low}` and
+    /// `{high}` where the bounds are printed (see [`fill`]): "between {low} and {high} dB".
+    InRange {
+        /// The least value that holds.
+        low: f64,
+        /// The largest value that holds.
+        high: f64,
+        /// The text, with the bounds' places marked.
+        rule: Cow<'static, str>,
+    },
+    /// `value < bound`, strictly, on [`Observation::Value`] or every value of a non-empty
+    /// [`Observation::Values`]; `{bound}` in `rule` prints it: "below {bound:e} rad/s".
+    Below {
+        /// The bound the value stays under.
+        bound: f64,
+        /// The text, with the bound's place marked.
+        rule: Cow<'static, str>,
+    },
+    /// `value > bound`, strictly, on the same observations as [`Criterion::Below`].
+    Above {
+        /// The bound the value exceeds.
+        bound: f64,
+        /// The text, with the bound's place marked.
+        rule: Cow<'static, str>,
+    },
+    /// `|value − target| ≤ tolerance · |target|` on [`Observation::Relative`], the target
+    /// measured; `{tolerance}` in `rule` prints it in percent: "within {tolerance} % of the
+    /// rig's ω".
+    Near {
+        /// The relative tolerance (0.05 for 5 %).
+        tolerance: f64,
+        /// The text, with the tolerance's place marked.
+        rule: Cow<'static, str>,
+    },
+    /// `|value − target| ≤ tolerance · |target|` on [`Observation::Value`], the target
+    /// declared (a paper's number); `{target}` and `{tolerance}` (in percent) in `rule`
+    /// print them: "within {tolerance} % of {target}".
+    NearValue {
+        /// The value aimed at.
+        target: f64,
+        /// The relative tolerance (0.10 for 10 %).
+        tolerance: f64,
+        /// The text, with the numbers' places marked.
+        rule: Cow<'static, str>,
+    },
+    /// A qualitative fact, on [`Observation::Fact`]: holds if the measuring code observed
+    /// it ("the run bursts", decided on the trace), with `rule` saying what was looked for.
+    Observed {
+        /// What must have been observed.
+        rule: Cow<'static, str>,
+    },
+    /// Every part holds, on [`Observation::Each`] (one observation per part, in order);
+    /// the text is the parts' texts joined by `joiner`.
+    All {
+        /// The criteria that must all hold.
+        parts: Vec<Criterion>,
+        /// What goes between the parts' texts (", ", " and ").
+        joiner: &'static str,
+    },
+    /// At least one part holds, on [`Observation::Each`] as for [`Criterion::All`].
+    Any {
+        /// The criteria of which one must hold.
+        parts: Vec<Criterion>,
+        /// What goes between the parts' texts (" or ").
+        joiner: &'static str,
+    },
+    /// `part` fails on a measured observation, with `rule` as the text ("the printed
+    /// reading fails one of these"). An observation holding a NaN is not measured well
+    /// enough to fail, so `Not` does not hold on it either.
+    Not {
+        /// The criterion that must fail.
+        part: Box<Criterion>,
+        /// The text.
+        rule: Cow<'static, str>,
+    },
+}
+
+/// `rule` with each `{name}` of `numbers` replaced by the number as [`num`] prints it,
+/// and each `{name:e}` by its exponent form (`1e-6`): the number is written once, in the
+/// criterion, and the text cannot state another.
+fn fill(rule: &str, numbers: &[(&str, f64)]) -> String {
+    numbers.iter().fold(rule.to_owned(), |text, (name, x)| {
+        text.replace(&format!("{{{name}:e}}"), &format!("{x:e}"))
+            .replace(&format!("{{{name}}}"), &num(*x))
+    })
+}
+
+/// `ok` of one value, or of every value of a non-empty list; `None` for another kind.
+fn each_value(observation: &Observation, ok: impl Fn(f64) -> bool) -> Option<bool> {
+    match observation {
+        Observation::Value(v) => Some(ok(*v)),
+        Observation::Values(v) => Some(!v.is_empty() && v.iter().all(|x| ok(*x))),
+        _ => None,
+    }
+}
+
+/// The parts' verdicts on the observations, one each; `None` if the counts differ or a
+/// part cannot judge its observation.
+fn each_part(parts: &[Criterion], observation: &Observation) -> Option<Vec<bool>> {
+    let Observation::Each(observations) = observation else {
+        return None;
+    };
+    if observations.len() != parts.len() {
+        return None;
+    }
+    parts
+        .iter()
+        .zip(observations)
+        .map(|(c, o)| c.holds(o))
+        .collect()
+}
+
+/// Whether a number of `observation`, at any depth, is NaN.
+fn has_nan(observation: &Observation) -> bool {
+    match observation {
+        Observation::Value(v) => v.is_nan(),
+        Observation::Relative { value, target } => value.is_nan() || target.is_nan(),
+        Observation::Values(v) => v.iter().any(|x| x.is_nan()),
+        Observation::Fact(_) => false,
+        Observation::Each(v) => v.iter().any(has_nan),
+    }
 }
 
 impl Criterion {
@@ -107,6 +230,26 @@ impl Criterion {
                 remark,
                 ..
             } => format!("{rule} (ratio {}–{}); {remark}", num(*low), num(*high)),
+            // --- aec_rig section ---
+            Criterion::InRange { low, high, rule } => fill(rule, &[("low", *low), ("high", *high)]),
+            Criterion::Below { bound, rule } | Criterion::Above { bound, rule } => {
+                fill(rule, &[("bound", *bound)])
+            }
+            Criterion::Near { tolerance, rule } => fill(rule, &[("tolerance", 100.0 * tolerance)]),
+            Criterion::NearValue {
+                target,
+                tolerance,
+                rule,
+            } => fill(
+                rule,
+                &[("target", *target), ("tolerance", 100.0 * tolerance)],
+            ),
+            Criterion::Observed { rule } | Criterion::Not { rule, .. } => rule.clone().into_owned(),
+            Criterion::All { parts, joiner } | Criterion::Any { parts, joiner } => parts
+                .iter()
+                .map(Criterion::describe)
+                .collect::<Vec<_>>()
+                .join(joiner),
         }
     }
 
@@ -130,6 +273,25 @@ impl Criterion {
                 },
                 Values(v),
             ) => v.len() == *count && v.iter().all(|r| (*low..*high).contains(r)),
+            // --- aec_rig section ---
+            (Criterion::InRange { low, high, .. }, o) => {
+                return each_value(o, |v| *low <= v && v <= *high);
+            }
+            (Criterion::Below { bound, .. }, o) => return each_value(o, |v| v < *bound),
+            (Criterion::Above { bound, .. }, o) => return each_value(o, |v| v > *bound),
+            (Criterion::Near { tolerance, .. }, Relative { value, target }) => {
+                (value - target).abs() <= tolerance * target.abs()
+            }
+            (
+                Criterion::NearValue {
+                    target, tolerance, ..
+                },
+                Value(v),
+            ) => (v - target).abs() <= tolerance * target.abs(),
+            (Criterion::Observed { .. }, Observation::Fact(seen)) => *seen,
+            (Criterion::All { parts, .. }, o) => each_part(parts, o)?.iter().all(|ok| *ok),
+            (Criterion::Any { parts, .. }, o) => each_part(parts, o)?.iter().any(|ok| *ok),
+            (Criterion::Not { part, .. }, o) => !part.holds(o)? && !has_nan(o),
             _ => return None,
         })
     }
@@ -149,6 +311,11 @@ pub enum Observation {
     },
     /// Several numbers (ratios, one per refinement).
     Values(Vec<f64>),
+    // --- aec_rig section ---
+    /// Whether a qualitative fact was observed on the traces.
+    Fact(bool),
+    /// One observation per part of a [`Criterion::All`] or [`Criterion::Any`], in order.
+    Each(Vec<Observation>),
 }
 
 /// A measurement: the observation the verdict is decided on and the "ours" column.
@@ -270,5 +437,139 @@ mod tests {
             ours: "99.9×".into(),
         }));
         assert_eq!((c.verdict, c.ours.as_str()), (Verdict::Fails, "99.9×"));
+    }
+
+    // --- aec_rig section ---
+    #[test]
+    fn a_range_prints_its_bounds_where_the_rule_marks_them_and_judges_by_them() {
+        let c = Criterion::InRange {
+            low: 2.0,
+            high: 15.0,
+            rule: "between {low} % and {high} % of v_d".into(),
+        };
+        assert_eq!(c.describe(), "between 2 % and 15 % of v_d");
+        assert_eq!(c.holds(&Observation::Value(2.0)), Some(true));
+        assert_eq!(c.holds(&Observation::Value(15.0)), Some(true));
+        assert_eq!(c.holds(&Observation::Value(15.01)), Some(false));
+        assert_eq!(c.holds(&Observation::Value(f64::NAN)), Some(false));
+        // Every value of a list, and an empty list is not a measurement that holds.
+        assert_eq!(c.holds(&Observation::Values(vec![3.0, 14.0])), Some(true));
+        assert_eq!(c.holds(&Observation::Values(vec![3.0, 1.0])), Some(false));
+        assert_eq!(c.holds(&Observation::Values(vec![])), Some(false));
+        assert_eq!(c.holds(&Observation::Fact(true)), None);
+        let c = Criterion::InRange {
+            low: 8.0,
+            high: f64::INFINITY,
+            rule: "at least {low}× smaller".into(),
+        };
+        assert_eq!(c.describe(), "at least 8× smaller");
+        assert_eq!(c.holds(&Observation::Value(1e300)), Some(true));
+        assert_eq!(c.holds(&Observation::Value(7.99)), Some(false));
+    }
+
+    #[test]
+    fn strict_bounds_exclude_the_bound_and_print_it_in_the_form_asked_for() {
+        let c = Criterion::Below {
+            bound: 1e-6,
+            rule: "below {bound:e} rad/s".into(),
+        };
+        assert_eq!(c.describe(), "below 1e-6 rad/s");
+        assert_eq!(c.holds(&Observation::Value(9e-7)), Some(true));
+        assert_eq!(c.holds(&Observation::Value(1e-6)), Some(false));
+        assert_eq!(c.holds(&Observation::Value(f64::NAN)), Some(false));
+        let c = Criterion::Above {
+            bound: 1.0,
+            rule: "above {bound}".into(),
+        };
+        assert_eq!(c.describe(), "above 1");
+        assert_eq!(c.holds(&Observation::Value(1.0)), Some(false));
+        assert_eq!(c.holds(&Observation::Value(1.5)), Some(true));
+        // A rule without a mark is printed as written.
+        let c = Criterion::Below {
+            bound: 1.0,
+            rule: "AEC below PI".into(),
+        };
+        assert_eq!(c.describe(), "AEC below PI");
+    }
+
+    #[test]
+    fn nearness_prints_its_tolerance_in_percent_and_its_declared_target() {
+        let c = Criterion::Near {
+            tolerance: 0.15,
+            rule: "mean θ̂ within {tolerance} % of ω²".into(),
+        };
+        assert_eq!(c.describe(), "mean θ̂ within 15 % of ω²");
+        let rel = |value| Observation::Relative {
+            value,
+            target: 0.04,
+        };
+        assert_eq!(c.holds(&rel(0.0459)), Some(true));
+        assert_eq!(c.holds(&rel(0.0339)), Some(false));
+        assert_eq!(c.holds(&Observation::Value(0.04)), None);
+        let c = Criterion::NearValue {
+            target: 0.0022,
+            tolerance: 0.02,
+            rule: "within {tolerance} % (the compensators {target})".into(),
+        };
+        assert_eq!(c.describe(), "within 2 % (the compensators 0.0022)");
+        assert_eq!(c.holds(&Observation::Value(0.002012)), Some(false));
+        assert_eq!(c.holds(&Observation::Value(0.00218)), Some(true));
+        assert_eq!(c.holds(&Observation::Value(f64::NAN)), Some(false));
+    }
+
+    #[test]
+    fn compound_criteria_join_their_parts_text_and_judge_part_by_part() {
+        let parts = vec![
+            Criterion::Observed {
+                rule: "no burst".into(),
+            },
+            Criterion::Below {
+                bound: 1.0,
+                rule: "below the PI's".into(),
+            },
+        ];
+        let all = Criterion::All {
+            parts: parts.clone(),
+            joiner: ", ",
+        };
+        let any = Criterion::Any {
+            parts,
+            joiner: " or ",
+        };
+        assert_eq!(all.describe(), "no burst, below the PI's");
+        assert_eq!(any.describe(), "no burst or below the PI's");
+        let obs = |seen, ratio| {
+            Observation::Each(vec![Observation::Fact(seen), Observation::Value(ratio)])
+        };
+        assert_eq!(all.holds(&obs(true, 0.5)), Some(true));
+        assert_eq!(all.holds(&obs(false, 0.5)), Some(false));
+        assert_eq!(all.holds(&obs(true, 2.0)), Some(false));
+        assert_eq!(any.holds(&obs(false, 0.5)), Some(true));
+        assert_eq!(any.holds(&obs(false, 2.0)), Some(false));
+        // One observation per part, each of the kind its part judges.
+        assert_eq!(
+            all.holds(&Observation::Each(vec![Observation::Fact(true)])),
+            None
+        );
+        assert_eq!(
+            all.holds(&Observation::Each(vec![
+                Observation::Value(0.5),
+                Observation::Value(0.5)
+            ])),
+            None
+        );
+        assert_eq!(all.holds(&Observation::Value(0.5)), None);
+        let not = Criterion::Not {
+            part: Box::new(Criterion::Below {
+                bound: 1.0,
+                rule: "stable".into(),
+            }),
+            rule: "the printed reading fails".into(),
+        };
+        assert_eq!(not.describe(), "the printed reading fails");
+        assert_eq!(not.holds(&Observation::Value(23.8)), Some(true));
+        assert_eq!(not.holds(&Observation::Value(0.9)), Some(false));
+        // A NaN fails the part but is no evidence that the reading fails.
+        assert_eq!(not.holds(&Observation::Value(f64::NAN)), Some(false));
     }
 }
