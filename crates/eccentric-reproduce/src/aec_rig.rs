@@ -8,10 +8,15 @@
 //! non-uniform deformation, unmodelled friction, the real rig's noise) is said claim by
 //! claim. Every "ours" number is computed here from the traces or from the scenarios'
 //! gains.
+//!
+//! Each group of claims is declared once as data (`*_claims`, a [`ClaimSpec`] per claim,
+//! its threshold in its [`Criterion`]) and measured by a function that returns one
+//! [`Measurement`] per claim, in the same order; [`group`] zips the two through
+//! [`ClaimSpec::judge`]. Table II's 28 rows are declared by [`table2_claims`] from the
+//! table's printed values ([`PAPER_TABLE2`]).
 
-use super::{
-    Claim, Figure, Measured, Results, ScenarioResult, Section, Verdict, draw_figure, report_file,
-};
+use super::claim::{ClaimSpec, Criterion, Measurement, Observation};
+use super::{Claim, Figure, Measured, Results, ScenarioResult, Section, draw_figure, report_file};
 use eccentric_sim::metrics::{Quantifiers, quantifiers};
 use eccentric_sim::plant::EccentricRig;
 use eccentric_sim::plot::{PanelPlot, Series};
@@ -19,7 +24,8 @@ use eccentric_sim::scenario::{ControllerKind, PlantSpec, Run, Scenario};
 use eccentric_sim::trace::TimeResponse;
 use std::fmt::Write as _;
 
-const PAPER: &str = "C. Canudas de Wit and L. Praly, “Adaptive eccentricity compensation”, IEEE Trans. Control Systems Technology 8(5), 2000, Section IV";
+const PAPER: &str = "C. Canudas de Wit and L. Praly, “Adaptive eccentricity compensation”, \
+                     IEEE Trans. Control Systems Technology 8(5), 2000, Section IV";
 const FIG5: &str = "aec-rig-fig5";
 const FIG6: &str = "aec-rig-fig6";
 const TABLE2: [&str; 4] = [
@@ -73,54 +79,74 @@ const QUANTIFIERS: [&str; 7] = [
     "variance of u",
 ];
 
+/// Table II's rows that quantify the error (the others quantify the command).
+const ERROR_ROWS: usize = 3;
+/// Table II's row of the command's variance.
+const U_VARIANCE_ROW: usize = 6;
+/// Table II's row of `∫u²`.
+const INTEGRAL_ROW: usize = 4;
+/// Table II's row of the mean command.
+const MEAN_U_ROW: usize = 5;
+
 /// The number of samples Table II's "∫u²" sums over (see the claim that checks it).
 const TABLE2_SAMPLES: f64 = 2000.0;
 
 /// The frequency at which the paper reads the gap between the sensitivities (Fig. 7).
 const FIG7_FREQUENCY: f64 = 4.8;
 
+/// The dimensionless eccentricity frequency the paper states (Sec. IV-B.1, ω = 3/15).
+const PAPER_OMEGA: f64 = 0.2;
+
+/// Table I's total inertia at the motor (kg m²), which the compensators use.
+const TABLE1_J: f64 = 0.0022;
+
+/// Fig. 5's uncompensated error as a fraction of v_d, as the paper reads it.
+const FIG5_PAPER_ERROR: f64 = 0.12;
+
+/// How much smaller max |e| is once the eccentricity is compensated: the paper's
+/// "12 % to 1.5 %" of Fig. 5, which Fig. 6 is said to preserve.
+const CANCELLATION: f64 = 8.0;
+
+/// The RMS(ẑ1 − d) (N m) below which the run with the feedforward is taken as this
+/// floor when the run without is compared to it: at the encoder's resolution a ratio of
+/// two near-zero residuals says nothing.
+const ZHAT_ERROR_FLOOR: f64 = 0.01;
+
+/// The |θ̂| beyond which the adaptation has burst (ω² is 0.04; a θ̂ of 1 is a frequency
+/// five times the eccentricity's).
+const BURST_LIMIT: f64 = 1.0;
+
 pub(super) fn section(results: &Results) -> Section {
     let mut out = Out::default();
     out.notes.extend(general_notes());
-    group(
-        &mut out,
-        "Sec. IV-A, eqs. (32), (39)",
-        "the rig's figures",
-        |o| rig_figures(results, o),
-    );
-    group(&mut out, "Sec. IV-B.1, Fig. 5", "Fig. 5", |o| {
-        fig5(results, o)
+    // Some claims' text names a scenario's numbers; they are read even if a run
+    // stopped, so that a claim reads the same measured or not.
+    let amplitude_reading = fig5_amplitude_reading(results).ok();
+    let fig5_speed = scenario(results, FIG5)
+        .map(|r| r.scenario.reference.at(0.0).velocity)
+        .ok();
+    group(&mut out, rig_figures_claims(amplitude_reading), |_| {
+        rig_figures(results)
     });
-    group(&mut out, "Sec. IV-B.2, Fig. 6", "Fig. 6", |o| {
-        fig6(results, o)
+    group(&mut out, fig5_claims(fig5_speed), |o| fig5(results, o));
+    group(&mut out, fig6_claims(), |o| fig6(results, o));
+    group(&mut out, fig7_claims(), |o| fig7(results, o));
+    group(&mut out, [table2_integral_claim()], |_| {
+        Ok([table2_integral()])
     });
-    group(&mut out, "Sec. IV-C, Fig. 7, eq. (45)", "Fig. 7", |o| {
-        fig7(results, o)
+    group(&mut out, table2_claims(), |o| table2(results, o));
+    group(&mut out, [integration_claim()], |_| {
+        integration_check(results)
     });
-    group(&mut out, "Sec. IV-C, Table II", "Table II", |o| {
-        table2(results, o)
+    group(&mut out, no_feedforward_claims(), |o| {
+        no_feedforward(results, o)
     });
-    group(
-        &mut out,
-        "implementation check",
-        "the plant integration",
-        |o| integration_check(results, o),
-    );
-    group(
-        &mut out,
-        "Sec. V, last paragraph",
-        "friction compensation",
-        |o| no_feedforward(results, o),
-    );
-    group(
-        &mut out,
-        "Sec. IV-A, velocity reversals",
-        "reversals",
-        |o| reversals(results, o),
-    );
+    group(&mut out, reversal_claims(), |o| reversals(results, o));
     let scenarios = SCENARIOS.iter().map(|s| (*s).to_owned()).collect();
     Section {
-        title: "Adaptive eccentricity compensation — Section IV, the eccentric-wheel rig (Figs. 5–8, Table II)".into(),
+        title: "Adaptive eccentricity compensation — Section IV, the eccentric-wheel rig \
+                (Figs. 5–8, Table II)"
+            .into(),
         paper: PAPER.into(),
         scenarios,
         claims: out.claims,
@@ -155,58 +181,40 @@ impl Out {
     }
 }
 
-/// Runs one group of claims; if it cannot be measured, one row says why.
-fn group(out: &mut Out, source: &str, what: &str, f: impl FnOnce(&mut Out) -> Measured<()>) {
-    if let Err(why) = f(out) {
-        out.claims.push(Claim {
-            source: source.to_owned(),
-            statement: format!("the claims on {what}"),
-            paper: "—".into(),
-            ours: "—".into(),
-            criterion: "—".into(),
-            verdict: Verdict::NotMeasured(why),
-        });
-    }
+/// Judges a group of declared claims on what `measure` found, one measurement per claim
+/// in the declared order (the array lengths agree by type); if the group cannot be
+/// measured, every claim keeps its declared text and says why.
+fn group<const N: usize>(
+    out: &mut Out,
+    specs: [ClaimSpec; N],
+    measure: impl FnOnce(&mut Out) -> Measured<[Measurement; N]>,
+) {
+    let measured: [Measured<Measurement>; N] = match measure(out) {
+        Ok(m) => m.map(Ok),
+        Err(why) => std::array::from_fn(|_| Err(why.clone())),
+    };
+    out.claims
+        .extend(specs.iter().zip(measured).map(|(spec, m)| spec.judge(m)));
 }
 
+/// A measurement: what the criterion judges and the "ours" text.
+fn measurement(observation: Observation, ours: String) -> Measurement {
+    Measurement { observation, ours }
+}
+
+/// The static notes, one Markdown file each under `notes/aec_rig/`.
 fn general_notes() -> Vec<String> {
-    vec![
-        "What is reproduced: the experiments of Section IV rerun on the *model* of the rig \
-         (plant type `rig`, eqs. (31)–(41)), not on the rig. The model has Table I's friction, \
-         inertias, gear ratio and radii, LuGre friction proportional to the normal force that the \
-         eccentric wheel modulates (so the disturbance's amplitude follows sign(v), eq. (41)), \
-         a 120 000-count encoder and the velocity differentiated over the 1 ms sample. It has no \
-         other noise, no unmodelled friction and a purely sinusoidal normal-force variation; the \
-         paper attributes its ẑ1's imperfections to the rubber ring's non-uniform deformation."
-            .into(),
-        "Parameters the paper does not give: k_S, F_N and F_Nm (only ε = k_S(R−r)/2·(F_N/n)/(F_Nm + F_N/n) \
-         matters; the defaults k_S = 200 1/m, F_N = 155 N, F_Nm = 10 N give ε = 0.1, chosen from \
-         Table II's variance of u, see the claim); the phase Φ = 0; the initial state (the plant in \
-         steady sliding at v_d(0), the observer at θ̂ = ẑ1 = ẑ2 = 0, the feedforward's η̂ in steady \
-         state at v_d(0), which is eq. (44)'s η̂(0) = 0 for a drive starting at rest)."
-            .into(),
-        "Misprints read: Table I's units of σ0 and σ1 are swapped (σ0 = 260 N m/rad is the \
-         stiffness, σ1 = 0.6 N m s/rad the damping); footnote 2's exponent is e^{−(v/v0)²} (the \
-         plant has the Stribeck curve, F_S = 0.42, v0 = 0.01 rad/s; the feedforward, like eq. (44), \
-         does not); eq. (44)'s μ0 is F_C (else F̂ would settle at μ0 sign v_d); the encoder's \
-         resolution is 2π/120000 = 52.4 µrad, not 0.52 µrad."
-            .into(),
-        "Gains: k_v = 40, k_P = 50, k_I = 400 are read as J·40, J·50, J·400 with J = 0.0022 \
-         (0.088, 0.11, 0.88; the Fig. 7 claims check this reading); k0 = 1, k1 = 5, γ = 2. The \
-         compensators use Table I's J = 0.0022, the plant J_m + J_l/n² = 0.002012."
-            .into(),
-        "Integration: the bristle state is stiff (σ0|v|/F_C = 27 000 1/s at 40 rad/s); the rig \
-         scenarios integrate the plant in momentum coordinates with the exponential RK4 of \
-         Cox & Matthews (`etdrk4`, rtol 1e-12, atol 1e-14, steps ≤ 1 ms), which holds the \
-         bristles exactly at their steady deflection at speed, checked against \
-         Dormand–Prince at rtol 1e-12 below (docs/performance.md). The feedforward \
-         integrates (44) exactly for the velocity held over each sample."
-            .into(),
-        "Errors: `error` is v_d − v with the true velocity; the paper could only compute v_d minus \
-         the *measured* (differentiated) velocity, which carries the encoder's quantisation noise \
-         (one count per sample is 0.052 rad/s). Where it matters both are given."
-            .into(),
+    [
+        include_str!("../notes/aec_rig/01-what-is-reproduced.md"),
+        include_str!("../notes/aec_rig/02-unprinted-parameters.md"),
+        include_str!("../notes/aec_rig/03-misprints.md"),
+        include_str!("../notes/aec_rig/04-gains.md"),
+        include_str!("../notes/aec_rig/05-integration.md"),
+        include_str!("../notes/aec_rig/06-errors.md"),
     ]
+    .iter()
+    .map(|n| n.trim_end().to_owned())
+    .collect()
 }
 
 fn scenario<'r>(results: &'r Results, name: &str) -> Measured<&'r ScenarioResult> {
@@ -347,16 +355,95 @@ fn table2_gains(results: &Results) -> Measured<(f64, f64, f64, f64)> {
     Ok((a.inertia, a.kv, p.kp, p.ki))
 }
 
-fn rig_figures(results: &Results, out: &mut Out) -> Measured<()> {
+/// What Fig. 5's "12 % of v_d" would take: `(v_d, ω·v_d, Λ)` with
+/// `Λ = 0.12·v_d/|T_AEC(jω v_d)|`, the amplitude whose uncompensated error is 12 % of v_d
+/// through the AEC's P loop.
+fn fig5_amplitude_reading(results: &Results) -> Measured<(f64, f64, f64)> {
+    let res = scenario(results, FIG5)?;
+    let w = rig(&res.scenario)?.frequency();
+    let vd = res.scenario.reference.at(0.0).velocity;
+    let (j, kv, _, _) = table2_gains(results)?;
+    let w_vd = w * vd;
+    Ok((
+        vd,
+        w_vd,
+        FIG5_PAPER_ERROR * vd / sensitivity(j, kv, 0.0, w_vd),
+    ))
+}
+
+/// The rig's figures: ω, J and the disturbance's amplitude. `reading` is
+/// [`fig5_amplitude_reading`], where it is known.
+fn rig_figures_claims(reading: Option<(f64, f64, f64)>) -> [ClaimSpec; 3] {
+    // var u ≈ Λ²/2 for a compensator that cancels Λ cos(·).
+    let implied = |p: usize| (2.0 * PAPER_TABLE2[p][0][U_VARIANCE_ROW]).sqrt();
+    let twelve = match reading {
+        Some((vd, w_vd, lambda)) => {
+            format!("{FIG5_PAPER_ERROR}·{vd}/|T_AEC(j·{w_vd:.2})| = {lambda:.2} N m")
+        }
+        None => format!("{FIG5_PAPER_ERROR}·v_d/|T_AEC(jω·v_d)|"),
+    };
+    [
+        ClaimSpec {
+            source: "Sec. IV-A, eq. (39), Sec. IV-B.1".into(),
+            statement: "the dimensionless eccentricity frequency at the motor is \
+                        ω = 2R0/(n(r + R))"
+                .into(),
+            paper: format!("ω = 3/15 = {PAPER_OMEGA}").into(),
+            criterion: Criterion::NearValue {
+                target: PAPER_OMEGA,
+                tolerance: 0.05,
+                rule: "within {tolerance} % of {target} (the paper divides by 15, not n = 15.5)"
+                    .into(),
+            },
+        },
+        ClaimSpec {
+            source: "Sec. IV-A, eq. (32), Table I".into(),
+            statement: "the total inertia at the motor is J = J_m + J_l/n²".into(),
+            paper: format!(
+                "J = {TABLE1_J} kg m² (Table I), with J_m = 0.00196, J_l = 0.0125, n = 15.5"
+            )
+            .into(),
+            criterion: Criterion::NearValue {
+                target: TABLE1_J,
+                tolerance: 0.02,
+                rule: "Table I's J equals J_m + J_l/n² within {tolerance} % (the plant uses \
+                       J_m + J_l/n², the compensators {target})"
+                    .into(),
+            },
+        },
+        ClaimSpec {
+            source: "Sec. IV-A, eqs. (40)–(41); Table II".into(),
+            statement: "the disturbance amplitude Λ = ε (F_C sign v + σ2 v) of the modelled rig \
+                        (ε is not printed; chosen here)"
+                .into(),
+            paper: format!(
+                "not printed. A compensator that cancels Λ cos(·) has var u ≈ Λ²/2: Table II's \
+                 AEC var u at v_d1, v_d2 ({}, {}) imply Λ ≈ {:.3}, {:.3} N m; Fig. 5's \"12 % of \
+                 v_d\" with k_v = J·40 would need Λ = {twelve}",
+                PAPER_TABLE2[0][0][U_VARIANCE_ROW],
+                PAPER_TABLE2[1][0][U_VARIANCE_ROW],
+                implied(0),
+                implied(1)
+            )
+            .into(),
+            // A factor f either way: [1/f, f].
+            criterion: Criterion::InRange {
+                low: 1.0 / 2.0,
+                high: 2.0,
+                rule: "our var u at v_d1 and v_d2 within a factor {high} of Table II's".into(),
+            },
+        },
+    ]
+}
+
+/// Measures [`rig_figures_claims`].
+fn rig_figures(results: &Results) -> Measured<[Measurement; 3]> {
     let res = scenario(results, FIG5)?;
     let rig = rig(&res.scenario)?;
     let w = rig.frequency();
-    out.claims.push(Claim {
-        source: "Sec. IV-A, eq. (39), Sec. IV-B.1".into(),
-        statement: "the dimensionless eccentricity frequency at the motor is ω = 2R0/(n(r + R))"
-            .into(),
-        paper: "ω = 3/15 = 0.2".into(),
-        ours: format!(
+    let omega = measurement(
+        Observation::Value(w),
+        format!(
             "2·{R0}/({n}·({r} + {R})) = {w:.4} (ω̄ = {wl:.3} at the load), ω² = {w2:.4}",
             R0 = rig.cylinder_radius,
             n = rig.gear_ratio,
@@ -365,71 +452,108 @@ fn rig_figures(results: &Results, out: &mut Out) -> Measured<()> {
             wl = rig.load_frequency(),
             w2 = w * w
         ),
-        criterion: "within 5 % of 0.2 (the paper divides by 15, not n = 15.5)".into(),
-        verdict: Verdict::from((w - 0.2).abs() <= 0.01),
-    });
+    );
     let j = rig.inertia();
-    let printed = 0.0022;
-    out.claims.push(Claim {
-        source: "Sec. IV-A, eq. (32), Table I".into(),
-        statement: "the total inertia at the motor is J = J_m + J_l/n²".into(),
-        paper: "J = 0.0022 kg m² (Table I), with J_m = 0.00196, J_l = 0.0125, n = 15.5".into(),
-        ours: format!(
+    let inertia = measurement(
+        Observation::Value(j),
+        format!(
             "J_m + J_l/n² = {} + {}/{}² = {j:.6} kg m², {:.1} % below the printed J",
             rig.motor_inertia,
             rig.load_inertia,
             rig.gear_ratio,
-            100.0 * (printed - j) / printed
+            100.0 * (TABLE1_J - j) / TABLE1_J
         ),
-        criterion: "Table I's J equals J_m + J_l/n² within 2 % (the plant uses J_m + J_l/n², the compensators 0.0022)".into(),
-        verdict: Verdict::from((j - printed).abs() <= 0.02 * printed),
-    });
+    );
     // The disturbance amplitude: what Fig. 5's 12 % and Table II's variance of u imply.
-    let (jc, kv, kp, ki) = table2_gains(results)?;
-    let w30 = w * 30.0;
-    let t_aec_30 = sensitivity(jc, kv, 0.0, w30);
-    let lambda_12 = 0.12 * 30.0 / t_aec_30;
+    let (jc, _, kp, ki) = table2_gains(results)?;
+    let (_, _, lambda_12) = fig5_amplitude_reading(results)?;
     let eps = rig.modulation();
     let lambda_ours = rig.amplitude(30.0);
-    let implied: Vec<f64> = [0, 1]
-        .iter()
-        .map(|&p| (2.0 * PAPER_TABLE2[p][0][6]).sqrt())
-        .collect();
     let pi_40 = sensitivity(jc, kp, ki, w * 40.0);
     let mut ours_var = Vec::new();
-    for (p, name) in TABLE2.iter().enumerate().take(2) {
+    for name in TABLE2.iter().take(2) {
         let r = scenario(results, name)?;
         let (a, b) = window(&r.scenario, "table2")?;
-        let q = quantifiers(completed(r, "aec")?, a, b);
-        ours_var.push((p, q.u_variance));
+        ours_var.push(quantifiers(completed(r, "aec")?, a, b).u_variance);
     }
-    let within = ours_var
+    let ratios = ours_var
         .iter()
-        .all(|(p, v)| (0.5..=2.0).contains(&(v / PAPER_TABLE2[*p][0][6])));
-    out.claims.push(Claim {
-        source: "Sec. IV-A, eqs. (40)–(41); Table II".into(),
-        statement: "the disturbance amplitude Λ = ε (F_C sign v + σ2 v) of the modelled rig (ε is not printed; chosen here)".into(),
-        paper: format!(
-            "not printed. A compensator that cancels Λ cos(·) has var u ≈ Λ²/2: Table II's AEC var u at v_d1, v_d2 (0.0023, 0.0024) imply Λ ≈ {:.3}, {:.3} N m; Fig. 5's \"12 % of v_d\" with k_v = J·40 would need Λ = 0.12·30/|T_AEC(j·{w30:.2})| = {lambda_12:.2} N m",
-            implied[0], implied[1]
-        ),
-        ours: format!(
-            "ε = {eps:.3}: Λ = {:.3} / {lambda_ours:.3} / {:.3} N m at 10 / 30 / 40 rad/s; our AEC's var u = {:.4} (v_d1), {:.4} (v_d2). The 12 % reading (ε = {:.2}) would give var u ≈ {:.3} and a PI error of ±{:.1} rad/s at 40 rad/s (Table II: max 0.40)",
+        .zip(PAPER_TABLE2)
+        .map(|(v, paper)| v / paper[0][U_VARIANCE_ROW])
+        .collect();
+    let amplitude = measurement(
+        Observation::Values(ratios),
+        format!(
+            "ε = {eps:.3}: Λ = {:.3} / {lambda_ours:.3} / {:.3} N m at 10 / 30 / 40 rad/s; our \
+             AEC's var u = {:.4} (v_d1), {:.4} (v_d2). The 12 % reading (ε = {:.2}) would give \
+             var u ≈ {:.3} and a PI error of ±{:.1} rad/s at 40 rad/s (Table II: max {:.2})",
             rig.amplitude(10.0),
             rig.amplitude(40.0),
-            ours_var[0].1,
-            ours_var[1].1,
+            ours_var[0],
+            ours_var[1],
             lambda_12 / rig.friction.steady_state_force(30.0),
             lambda_12 * lambda_12 / 2.0,
-            pi_40 * lambda_12 / rig.friction.steady_state_force(30.0) * rig.friction.steady_state_force(40.0),
+            pi_40 * lambda_12 / rig.friction.steady_state_force(30.0)
+                * rig.friction.steady_state_force(40.0),
+            PAPER_TABLE2[1][1][0],
         ),
-        criterion: "our var u at v_d1 and v_d2 within a factor 2 of Table II's".into(),
-        verdict: Verdict::from(within),
-    });
-    Ok(())
+    );
+    Ok([omega, inertia, amplitude])
 }
 
-fn fig5(results: &Results, out: &mut Out) -> Measured<()> {
+/// Fig. 5: the error before and after compensation, θ̂ and ẑ1's period; `speed` is the
+/// scenario's v_d where it is known.
+fn fig5_claims(speed: Option<f64>) -> [ClaimSpec; 4] {
+    [
+        ClaimSpec {
+            source: "Sec. IV-B.1, Fig. 5".into(),
+            statement: speed.map_or("the uncompensated error (predictor, s = 0)".into(), |vd| {
+                format!("the uncompensated error at {vd} rad/s (predictor, s = 0)").into()
+            }),
+            paper: "about 12 % of v_d".into(),
+            criterion: Criterion::InRange {
+                low: 2.0,
+                high: 15.0,
+                rule: "of the paper's order: between {low} % and {high} % of v_d (see the \
+                       amplitude claim for why not 12 %)"
+                    .into(),
+            },
+        },
+        ClaimSpec {
+            source: "Sec. IV-B.1, Fig. 5".into(),
+            statement: "compensating the eccentricity (s = 1 from t = 10 s) cancels the \
+                        oscillation in the error"
+                .into(),
+            paper: "the error falls from about 12 % to 1.5 % of v_d (8×)".into(),
+            criterion: Criterion::InRange {
+                low: CANCELLATION,
+                high: f64::INFINITY,
+                rule: "max |e| at least {low}× smaller".into(),
+            },
+        },
+        ClaimSpec {
+            source: "Sec. IV-B.1, Fig. 5 (lower right)".into(),
+            statement: "θ̂ converges (in average) to ω²".into(),
+            paper: "≈ 0.055 on the rig (ω = 0.23); 0.04 in theory (ω = 0.2)".into(),
+            criterion: Criterion::Near {
+                tolerance: 0.10,
+                rule: "within {tolerance} % of the geometric ω² = (2R0/(n(r+R)))²".into(),
+            },
+        },
+        ClaimSpec {
+            source: "Sec. IV-B.1".into(),
+            statement: "ẑ1 is a sinusoid whose period gives ω".into(),
+            paper: "ω = 2π/(vT) ≈ 0.2 from the period of ẑ1".into(),
+            criterion: Criterion::Near {
+                tolerance: 0.05,
+                rule: "within {tolerance} % of the rig's ω".into(),
+            },
+        },
+    ]
+}
+
+/// Measures [`fig5_claims`] and links the run's figure.
+fn fig5(results: &Results, out: &mut Out) -> Measured<[Measurement; 4]> {
     let res = scenario(results, FIG5)?;
     let s = &res.scenario;
     let trace = completed(res, "aec")?;
@@ -443,30 +567,29 @@ fn fig5(results: &Results, out: &mut Out) -> Measured<()> {
     let (ma, _, _) = measured_error(trace, a0, a1)?;
     let pct = |x: f64| 100.0 * x / vd;
     out.figures.push(Figure {
-        caption: "Fig. 5 reproduced on the modelled rig: tracking error, command, disturbance and ẑ1, θ̂ (v_d = 30 rad/s, compensation from t = 10 s)".into(),
+        caption: "Fig. 5 reproduced on the modelled rig: tracking error, command, disturbance \
+                  and ẑ1, θ̂ (v_d = 30 rad/s, compensation from t = 10 s)"
+            .into(),
         path: res.dir.join("aec.png"),
     });
-    out.claims.push(Claim {
-        source: "Sec. IV-B.1, Fig. 5".into(),
-        statement: format!("the uncompensated error at {vd} rad/s (predictor, s = 0)"),
-        paper: "about 12 % of v_d".into(),
-        ours: format!(
-            "max |e| over [{b0}, {b1}] s = {:.3} rad/s = {:.1} % of v_d (RMS {:.1} %); from the measured velocity {:.1} %",
+    let uncompensated = measurement(
+        Observation::Value(pct(before.max_abs_error)),
+        format!(
+            "max |e| over [{b0}, {b1}] s = {:.3} rad/s = {:.1} % of v_d (RMS {:.1} %); from the \
+             measured velocity {:.1} %",
             before.max_abs_error,
             pct(before.max_abs_error),
             pct(before.rms_error),
             pct(mb)
         ),
-        criterion: "of the paper's order: between 2 % and 15 % of v_d (see the amplitude claim for why not 12 %)".into(),
-        verdict: Verdict::from((2.0..=15.0).contains(&pct(before.max_abs_error))),
-    });
+    );
     let ratio = before.max_abs_error / after.max_abs_error;
-    out.claims.push(Claim {
-        source: "Sec. IV-B.1, Fig. 5".into(),
-        statement: "compensating the eccentricity (s = 1 from t = 10 s) cancels the oscillation in the error".into(),
-        paper: "the error falls from about 12 % to 1.5 % of v_d (8×)".into(),
-        ours: format!(
-            "max |e| {:.2} % → {:.3} % of v_d over [{a0}, {a1}] s ({ratio:.0}×; RMS {:.0}×); from the measured velocity {:.2} % → {:.2} % ({:.0}×, the encoder's quantisation is the floor)",
+    let cancelled = measurement(
+        Observation::Value(ratio),
+        format!(
+            "max |e| {:.2} % → {:.3} % of v_d over [{a0}, {a1}] s ({ratio:.0}×; RMS {:.0}×); from \
+             the measured velocity {:.2} % → {:.2} % ({:.0}×, the encoder's quantisation is the \
+             floor)",
             pct(before.max_abs_error),
             pct(after.max_abs_error),
             before.rms_error / after.rms_error,
@@ -474,23 +597,23 @@ fn fig5(results: &Results, out: &mut Out) -> Measured<()> {
             pct(ma),
             mb / ma
         ),
-        criterion: "max |e| at least 8× smaller".into(),
-        verdict: Verdict::from(ratio >= 8.0),
-    });
+    );
     let th = stats(trace, "theta_hat", a0, a1)?;
     let w2 = rig.frequency().powi(2);
     let rel = (th.mean - w2).abs() / w2;
-    out.claims.push(Claim {
-        source: "Sec. IV-B.1, Fig. 5 (lower right)".into(),
-        statement: "θ̂ converges (in average) to ω²".into(),
-        paper: "≈ 0.055 on the rig (ω = 0.23); 0.04 in theory (ω = 0.2)".into(),
-        ours: format!(
-            "mean θ̂ over [{a0}, {a1}] s = {:.4} ± {:.4} (std); the modelled rig's ω² = {w2:.4} ({:.1} % off). The rig's 0.055 comes from its rubber ring and is not in the model",
-            th.mean, th.std, 100.0 * rel
+    let theta = measurement(
+        Observation::Relative {
+            value: th.mean,
+            target: w2,
+        },
+        format!(
+            "mean θ̂ over [{a0}, {a1}] s = {:.4} ± {:.4} (std); the modelled rig's ω² = {w2:.4} \
+             ({:.1} % off). The rig's 0.055 comes from its rubber ring and is not in the model",
+            th.mean,
+            th.std,
+            100.0 * rel
         ),
-        criterion: "within 10 % of the geometric ω² = (2R0/(n(r+R)))²".into(),
-        verdict: Verdict::from(rel <= 0.10),
-    });
+    );
     // The period of ẑ1 in angle, as the paper reads ω off Fig. 5.
     let z1 = column(trace, "disturbance_estimate")?;
     let x = column(trace, "position")?;
@@ -511,22 +634,50 @@ fn fig5(results: &Results, out: &mut Out) -> Measured<()> {
     let half_periods = (crossings.len() - 1) as f64;
     let w_est =
         std::f64::consts::PI * half_periods / (crossings[crossings.len() - 1] - crossings[0]);
-    let rel_w = (w_est - rig.frequency()).abs() / rig.frequency();
-    out.claims.push(Claim {
-        source: "Sec. IV-B.1".into(),
-        statement: "ẑ1 is a sinusoid whose period gives ω".into(),
-        paper: "ω = 2π/(vT) ≈ 0.2 from the period of ẑ1".into(),
-        ours: format!(
+    let period = measurement(
+        Observation::Relative {
+            value: w_est,
+            target: rig.frequency(),
+        },
+        format!(
             "{} zero crossings of ẑ1 over [{a0}, {a1}] s: ω = π·{half_periods:.0}/Δx = {w_est:.4}",
             crossings.len()
         ),
-        criterion: "within 5 % of the rig's ω".into(),
-        verdict: Verdict::from(rel_w <= 0.05),
-    });
-    Ok(())
+    );
+    Ok([uncompensated, cancelled, theta, period])
 }
 
-fn fig6(results: &Results, out: &mut Out) -> Measured<()> {
+/// Fig. 6: the time-varying velocity.
+fn fig6_claims() -> [ClaimSpec; 2] {
+    [
+        ClaimSpec {
+            source: "Sec. IV-B.2, Fig. 6 (lower right)".into(),
+            statement: "under the time-varying velocity θ̂ tends to the value obtained at \
+                        constant velocity"
+                .into(),
+            paper: "\"similar to the one obtained for constant velocity\"".into(),
+            criterion: Criterion::Near {
+                tolerance: 0.10,
+                rule: "means within {tolerance} % of each other".into(),
+            },
+        },
+        ClaimSpec {
+            source: "Sec. IV-B.2, Fig. 6 (upper left)".into(),
+            statement: "the global behaviour of Fig. 5 is preserved: compensation cancels the \
+                        oscillation"
+                .into(),
+            paper: "\"the global system behavior is preserved\"".into(),
+            criterion: Criterion::InRange {
+                low: CANCELLATION,
+                high: f64::INFINITY,
+                rule: "at least {low}× smaller, as at constant speed".into(),
+            },
+        },
+    ]
+}
+
+/// Measures [`fig6_claims`] and links the run's figure.
+fn fig6(results: &Results, out: &mut Out) -> Measured<[Measurement; 2]> {
     let r5 = scenario(results, FIG5)?;
     let r6 = scenario(results, FIG6)?;
     let t5 = completed(r5, "aec")?;
@@ -541,39 +692,123 @@ fn fig6(results: &Results, out: &mut Out) -> Measured<()> {
     let th5 = stats(t5, "theta_hat", a0, a1)?;
     let th6 = stats(t6, "theta_hat", c0, c1)?;
     let rel = (th6.mean - th5.mean).abs() / th5.mean;
-    out.claims.push(Claim {
-        source: "Sec. IV-B.2, Fig. 6 (lower right)".into(),
-        statement: "under the time-varying velocity θ̂ tends to the value obtained at constant velocity".into(),
-        paper: "\"similar to the one obtained for constant velocity\"".into(),
-        ours: format!(
-            "mean θ̂ over [{c0}, {c1}] s = {:.4} ± {:.4}; at 30 rad/s (Fig. 5) {:.4} ± {:.4}; {:.1} % apart",
+    let theta = measurement(
+        Observation::Relative {
+            value: th6.mean,
+            target: th5.mean,
+        },
+        format!(
+            "mean θ̂ over [{c0}, {c1}] s = {:.4} ± {:.4}; at 30 rad/s (Fig. 5) {:.4} ± {:.4}; \
+             {:.1} % apart",
             th6.mean,
             th6.std,
             th5.mean,
             th5.std,
             100.0 * rel
         ),
-        criterion: "means within 10 % of each other".into(),
-        verdict: Verdict::from(rel <= 0.10),
-    });
+    );
     let before = quantifiers(t6, b0, b1);
     let after = quantifiers(t6, c0, c1);
     let ratio = before.max_abs_error / after.max_abs_error;
-    out.claims.push(Claim {
-        source: "Sec. IV-B.2, Fig. 6 (upper left)".into(),
-        statement: "the global behaviour of Fig. 5 is preserved: compensation cancels the oscillation".into(),
-        paper: "\"the global system behavior is preserved\"".into(),
-        ours: format!(
-            "max |e| {:.3} rad/s over [{b0}, {b1}] s → {:.4} rad/s over [{c0}, {c1}] s ({ratio:.0}×)",
+    let cancelled = measurement(
+        Observation::Value(ratio),
+        format!(
+            "max |e| {:.3} rad/s over [{b0}, {b1}] s → {:.4} rad/s over [{c0}, {c1}] s \
+             ({ratio:.0}×)",
             before.max_abs_error, after.max_abs_error
         ),
-        criterion: "at least 8× smaller, as at constant speed".into(),
-        verdict: Verdict::from(ratio >= 8.0),
-    });
-    Ok(())
+    );
+    Ok([theta, cancelled])
 }
 
-fn fig7(results: &Results, out: &mut Out) -> Measured<()> {
+/// Fig. 7 and the reading of the gains it decides, and Fig. 8's frequency.
+fn fig7_claims() -> [ClaimSpec; 3] {
+    // What a reading of the gains must meet, each on a number that is below 1 when it
+    // does: the sampled P loops' largest pole magnitude, the encoder's u noise over
+    // Table II's least var u, and the gap between the sensitivities far above 40 rad/s.
+    let reading = vec![
+        Criterion::Below {
+            bound: 1.0,
+            rule: "the J-scaled reading is stable at 1 ms".into(),
+        },
+        Criterion::Below {
+            bound: 1.0,
+            rule: "keeps the encoder's u noise below Table II's var u".into(),
+        },
+        Criterion::Below {
+            bound: 1.0,
+            rule: "and has |T_AEC| ≈ |T_PI| (< {bound} dB) above 40 rad/s".into(),
+        },
+    ];
+    [
+        ClaimSpec {
+            source: "Sec. IV-C, Fig. 7".into(),
+            statement: format!(
+                "at {FIG7_FREQUENCY} rad/s |T_PI| is below |T_AEC|, T = 1/(Js + H(s)) (45)"
+            )
+            .into(),
+            paper: "about 8 dB".into(),
+            criterion: Criterion::InRange {
+                low: 6.0,
+                high: 10.0,
+                rule: "between {low} and {high} dB".into(),
+            },
+        },
+        ClaimSpec {
+            source: "Sec. IV-B/C, docs/errata.md#aec-14".into(),
+            statement: "the printed gains k_v = 40, k_P = 50, k_I = 400 are J·40, J·50, J·400 \
+                        (as k_v = J·40 in Section III)"
+                .into(),
+            paper: format!(
+                "printed without J; Fig. 7: |T_AEC| > |T_PI| on [0, 40 rad/s], ≈ elsewhere; \
+                 Table II: var u ≥ {}",
+                table2_least_u_variance()
+            )
+            .into(),
+            criterion: Criterion::All {
+                parts: vec![
+                    Criterion::All {
+                        parts: reading.clone(),
+                        joiner: ", ",
+                    },
+                    Criterion::Not {
+                        part: Box::new(Criterion::All {
+                            parts: reading,
+                            joiner: ", ",
+                        }),
+                        rule: "the printed reading fails one of these".into(),
+                    },
+                ],
+                joiner: "; ",
+            },
+        },
+        ClaimSpec {
+            source: "Sec. IV-C, Fig. 8".into(),
+            statement: format!(
+                "at v_d = 40 rad/s the disturbance's spectrum is concentrated at \
+                 {FIG7_FREQUENCY} rad/s"
+            )
+            .into(),
+            paper: format!("d(x(t)) = Λ cos({FIG7_FREQUENCY}t + Φ)").into(),
+            criterion: Criterion::NearValue {
+                target: FIG7_FREQUENCY,
+                tolerance: 0.10,
+                rule: "ω·40 within {tolerance} % of {target} rad/s".into(),
+            },
+        },
+    ]
+}
+
+/// Table II's least variance of u.
+fn table2_least_u_variance() -> f64 {
+    PAPER_TABLE2
+        .iter()
+        .flat_map(|p| p.iter().map(|c| c[U_VARIANCE_ROW]))
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// Measures [`fig7_claims`] and draws Fig. 7.
+fn fig7(results: &Results, out: &mut Out) -> Measured<[Measurement; 3]> {
     let (j, kv, kp, ki) = table2_gains(results)?;
     let res = scenario(results, TABLE2[1])?;
     let rig = rig(&res.scenario)?;
@@ -585,16 +820,14 @@ fn fig7(results: &Results, out: &mut Out) -> Measured<()> {
     };
     let g_scaled = gap(kv, kp, ki, wf);
     let g_printed = gap(kv0, kp0, ki0, wf);
-    out.claims.push(Claim {
-        source: "Sec. IV-C, Fig. 7".into(),
-        statement: format!("at {wf} rad/s |T_PI| is below |T_AEC|, T = 1/(Js + H(s)) (45)"),
-        paper: "about 8 dB".into(),
-        ours: format!(
-            "{g_scaled:.2} dB with the J-scaled gains (k_v = {kv:.3}, k_P = {kp:.3}, k_I = {ki:.3}, J = {j}); {g_printed:.2} dB with the gains as printed (40, 50, 400): at this frequency the two readings agree"
+    let sensitivity_gap = measurement(
+        Observation::Value(g_scaled),
+        format!(
+            "{g_scaled:.2} dB with the J-scaled gains (k_v = {kv:.3}, k_P = {kp:.3}, \
+             k_I = {ki:.3}, J = {j}); {g_printed:.2} dB with the gains as printed (40, 50, 400): \
+             at this frequency the two readings agree"
         ),
-        criterion: "between 6 and 10 dB".into(),
-        verdict: Verdict::from((6.0..=10.0).contains(&g_scaled)),
-    });
+    );
     // What decides between the readings.
     let h = res.scenario.simulation.sample_time;
     let jp = rig.inertia();
@@ -609,48 +842,46 @@ fn fig7(results: &Results, out: &mut Out) -> Measured<()> {
     let n = diffs.len().max(1) as f64;
     let mean_d = diffs.iter().sum::<f64>() / n;
     let var_v_sim = diffs.iter().map(|d| (d - mean_d).powi(2)).sum::<f64>() / n;
-    let table_var_u_min = PAPER_TABLE2
-        .iter()
-        .flat_map(|p| p.iter().map(|c| c[6]))
-        .fold(f64::INFINITY, f64::min);
+    let table_var_u_min = table2_least_u_variance();
     let far = 100.0;
     let g_far_scaled = gap(kv, kp, ki, far);
     let g_far_printed = gap(kv0, kp0, ki0, far);
-    let scaled_ok = pole(kv).abs() < 1.0
-        && pole(kp).abs() < 1.0
-        && kp * kp * var_v < table_var_u_min
-        && g_far_scaled.abs() < 1.0;
-    let printed_fails = pole(kv0).abs() >= 1.0
-        || kp0 * kp0 * var_v >= table_var_u_min
-        || g_far_printed.abs() >= 1.0;
-    out.claims.push(Claim {
-        source: "Sec. IV-B/C, docs/errata.md#aec-14".into(),
-        statement: "the printed gains k_v = 40, k_P = 50, k_I = 400 are J·40, J·50, J·400 (as k_v = J·40 in Section III)".into(),
-        paper: "printed without J; Fig. 7: |T_AEC| > |T_PI| on [0, 40 rad/s], ≈ elsewhere; Table II: var u ≥ 0.0023".into(),
-        ours: format!(
-            "sampled P-loop pole 1 − k h/J at h = 1 ms: {:.3} (J·40) vs {:.1} (40: unstable); u noise from the encoder, k_P² (q/h)²/6 = {:.1e} vs {:.2} N² m² (velocity noise variance (q/h)²/6 = {var_v:.2e}, measured on the Fig. 5 trace {var_v_sim:.2e}); gap at {far} rad/s {g_far_scaled:.2} dB vs {g_far_printed:.2} dB (the J-scaled loop's bandwidth k_v/J = {:.0} rad/s is the paper's 40 rad/s)",
+    // One observation per part of the reading's criterion, for each reading.
+    let reading = |kv: f64, kp: f64, g_far: f64| {
+        Observation::Each(vec![
+            Observation::Value(pole(kv).abs().max(pole(kp).abs())),
+            Observation::Value(kp * kp * var_v / table_var_u_min),
+            Observation::Value(g_far.abs()),
+        ])
+    };
+    let gains = measurement(
+        Observation::Each(vec![
+            reading(kv, kp, g_far_scaled),
+            reading(kv0, kp0, g_far_printed),
+        ]),
+        format!(
+            "sampled P-loop pole 1 − k h/J at h = 1 ms: {:.3} (J·40) vs {:.1} (40: unstable); u \
+             noise from the encoder, k_P² (q/h)²/6 = {:.1e} vs {:.2} N² m² (velocity noise \
+             variance (q/h)²/6 = {var_v:.2e}, measured on the Fig. 5 trace {var_v_sim:.2e}); gap \
+             at {far} rad/s {g_far_scaled:.2} dB vs {g_far_printed:.2} dB (the J-scaled loop's \
+             bandwidth k_v/J = {:.0} rad/s is the paper's 40 rad/s)",
             pole(kv),
             pole(kv0),
             kp * kp * var_v,
             kp0 * kp0 * var_v,
             kv / j
         ),
-        criterion: "the J-scaled reading is stable at 1 ms, keeps the encoder's u noise below Table II's var u, and has |T_AEC| ≈ |T_PI| (< 1 dB) above 40 rad/s; the printed reading fails one of these".into(),
-        verdict: Verdict::from(scaled_ok && printed_fails),
-    });
+    );
     let w40 = rig.frequency() * 40.0;
-    out.claims.push(Claim {
-        source: "Sec. IV-C, Fig. 8".into(),
-        statement: "at v_d = 40 rad/s the disturbance's spectrum is concentrated at 4.8 rad/s".into(),
-        paper: "d(x(t)) = Λ cos(4.8t + Φ)".into(),
-        ours: format!(
-            "ω·40 = {w40:.2} rad/s with the rig's ω = {:.4} (9.4 rad/s with the paper's measured θ̂ = 0.055); 4.8 rad/s would need ω = 0.12. The gap there is {:.2} dB",
+    let spectrum = measurement(
+        Observation::Value(w40),
+        format!(
+            "ω·40 = {w40:.2} rad/s with the rig's ω = {:.4} (9.4 rad/s with the paper's measured \
+             θ̂ = 0.055); 4.8 rad/s would need ω = 0.12. The gap there is {:.2} dB",
             rig.frequency(),
             gap(kv, kp, ki, w40)
         ),
-        criterion: "ω·40 within 10 % of 4.8 rad/s".into(),
-        verdict: Verdict::from((w40 - 4.8).abs() <= 0.48),
-    });
+    );
     // The Bode plot.
     // 0.1 rad/s to 30 krad/s: the curves meet above k_v/J = 40 rad/s, left of the legend.
     let ws: Vec<f64> = (0..=550)
@@ -707,12 +938,13 @@ fn fig7(results: &Results, out: &mut Out) -> Measured<()> {
         "aec-rig-fig7.png",
         "Fig. 7: sensitivity functions, J = 0.0022",
         &format!(
-            "Fig. 7 reproduced: |T_AEC| and |T_PI| (eq. (45)) for both readings of the gains; at {wf} rad/s the gap is {g_scaled:.1} dB (J-scaled) and {g_printed:.1} dB (as printed)"
+            "Fig. 7 reproduced: |T_AEC| and |T_PI| (eq. (45)) for both readings of the gains; at \
+             {wf} rad/s the gap is {g_scaled:.1} dB (J-scaled) and {g_printed:.1} dB (as printed)"
         ),
         &panels,
         2,
     );
-    Ok(())
+    Ok([sensitivity_gap, gains, spectrum])
 }
 
 /// Our seven Table II quantifiers of one run over `[a, b]`, with `∫u²` as the paper's
@@ -742,27 +974,104 @@ fn fmt_q(x: f64) -> String {
     }
 }
 
-fn table2(results: &Results, out: &mut Out) -> Measured<()> {
-    // Table II's ∫u² column against N·(mean² + var) with N = 2000, from the paper's numbers.
-    let worst = PAPER_TABLE2
-        .iter()
-        .flat_map(|p| p.iter())
-        .map(|c| {
-            let n_mean_u2 = TABLE2_SAMPLES * (c[5] * c[5] + c[6]);
-            (n_mean_u2 - c[4]).abs() / c[4]
-        })
-        .fold(0.0, f64::max);
-    out.claims.push(Claim {
+/// What Table II's "∫u²" row is, read from the table's own numbers.
+fn table2_integral_claim() -> ClaimSpec {
+    ClaimSpec {
         source: "Sec. IV-C, Table II".into(),
-        statement: "the row \"∫₀ᵀ u² dτ\" is Σ u_k² over N = 2000 logged samples, N·(mean u² + var u)".into(),
-        paper: "469, 515, 765, 850, 666, 665, 914, 933".into(),
-        ours: format!(
-            "2000·(mean² + var) from Table II's own mean and variance rows matches all eight within {:.2} %; with 1 ms samples ∫u² dt would be 1000× smaller per second logged. Our ∫u² rows are 2000·mean(u²) over the window",
-            100.0 * worst
+        statement: format!(
+            "the row \"∫₀ᵀ u² dτ\" is Σ u_k² over N = {TABLE2_SAMPLES} logged samples, \
+             N·(mean u² + var u)"
+        )
+        .into(),
+        paper: PAPER_TABLE2
+            .iter()
+            .flatten()
+            .map(|c| fmt_q(c[INTEGRAL_ROW]))
+            .collect::<Vec<_>>()
+            .join(", ")
+            .into(),
+        criterion: Criterion::InRange {
+            low: 0.0,
+            high: 0.5,
+            rule: "all eight within {high} %".into(),
+        },
+    }
+}
+
+/// Measures [`table2_integral_claim`]: each ∫u² cell against N·(mean² + var) of its own
+/// column, in percent.
+fn table2_integral() -> Measurement {
+    let deviations: Vec<f64> = PAPER_TABLE2
+        .iter()
+        .flatten()
+        .map(|c| {
+            let n_mean_u2 = TABLE2_SAMPLES * (c[MEAN_U_ROW] * c[MEAN_U_ROW] + c[U_VARIANCE_ROW]);
+            100.0 * ((n_mean_u2 - c[INTEGRAL_ROW]).abs() / c[INTEGRAL_ROW])
+        })
+        .collect();
+    let worst = deviations.iter().copied().fold(0.0, f64::max);
+    measurement(
+        Observation::Values(deviations),
+        format!(
+            "{TABLE2_SAMPLES}·(mean² + var) from Table II's own mean and variance rows matches \
+             all eight within {worst:.2} %; with 1 ms samples ∫u² dt would be 1000× smaller per \
+             second logged. Our ∫u² rows are {TABLE2_SAMPLES}·mean(u²) over the window"
         ),
-        criterion: "all eight within 0.5 %".into(),
-        verdict: Verdict::from(worst <= 0.005),
-    });
+    )
+}
+
+/// Table II's cells: one claim per profile and quantifier.
+const TABLE2_CELLS: usize = TABLE2.len() * QUANTIFIERS.len();
+
+/// Table II's rows, declared from the table as printed: profile by profile, one claim per
+/// quantifier comparing our AEC/PI ratio with the paper's.
+fn table2_claims() -> [ClaimSpec; TABLE2_CELLS] {
+    std::array::from_fn(|k| table2_claim(k / QUANTIFIERS.len(), k % QUANTIFIERS.len()))
+}
+
+/// The claim of quantifier `i` at profile `p`. The paper finds the AEC's error below the
+/// PI's at every profile but the slowest (at v_d1 = 10 rad/s its max |e| is above the
+/// PI's: the two are comparable there), and the effort about the same.
+fn table2_claim(p: usize, i: usize) -> ClaimSpec {
+    let paper = PAPER_TABLE2[p];
+    let criterion = if i < ERROR_ROWS && p == 0 {
+        Criterion::InRange {
+            low: 0.5,
+            high: 2.0,
+            rule: "comparable: AEC/PI between {low} and {high}".into(),
+        }
+    } else if i < ERROR_ROWS {
+        Criterion::Below {
+            bound: 1.0,
+            rule: "AEC below PI".into(),
+        }
+    } else {
+        // The variance of u, a second moment of a small residual, is the noisier.
+        let tolerance = if i == U_VARIANCE_ROW { 0.15 } else { 0.10 };
+        Criterion::NearValue {
+            target: 1.0,
+            tolerance,
+            rule: "similar effort: AEC/PI within ±{tolerance} %".into(),
+        }
+    };
+    ClaimSpec {
+        source: format!("Table II, {}", PROFILES[p]).into(),
+        statement: QUANTIFIERS[i].into(),
+        paper: format!(
+            "AEC {}, PI {} (AEC/PI {:.3})",
+            fmt_q(paper[0][i]),
+            fmt_q(paper[1][i]),
+            paper[0][i] / paper[1][i]
+        )
+        .into(),
+        criterion,
+    }
+}
+
+/// Measures [`table2_claims`] (our AEC/PI ratio of each cell), writes the side-by-side
+/// table and draws Fig. 8.
+fn table2(results: &Results, out: &mut Out) -> Measured<[Measurement; TABLE2_CELLS]> {
+    let mut cells = Vec::with_capacity(TABLE2_CELLS);
     let mut md = String::new();
     let _ = writeln!(
         md,
@@ -786,34 +1095,14 @@ fn table2(results: &Results, out: &mut Out) -> Measured<()> {
         let mp = measured_error(pi, a, b)?;
         let measured = [[ma.0, ma.1, ma.2], [mp.0, mp.1, mp.2]];
         let paper = PAPER_TABLE2[p];
-        for (i, qname) in QUANTIFIERS.iter().enumerate() {
+        for i in 0..QUANTIFIERS.len() {
             let ratio = ours[0][i] / ours[1][i];
-            let paper_ratio = paper[0][i] / paper[1][i];
-            let error_row = i < 3;
-            let (criterion, ok) = if error_row && p == 0 {
-                (
-                    "comparable: AEC/PI between 0.5 and 2".to_owned(),
-                    (0.5..=2.0).contains(&ratio),
-                )
-            } else if error_row {
-                ("AEC below PI".to_owned(), ratio < 1.0)
-            } else if i == 6 {
-                (
-                    "similar effort: AEC/PI within ±15 %".to_owned(),
-                    (ratio - 1.0).abs() <= 0.15,
-                )
-            } else {
-                (
-                    "similar effort: AEC/PI within ±10 %".to_owned(),
-                    (ratio - 1.0).abs() <= 0.10,
-                )
-            };
             let mut ours_text = format!(
                 "AEC {}, PI {} (AEC/PI {ratio:.3})",
                 fmt_q(ours[0][i]),
                 fmt_q(ours[1][i])
             );
-            if error_row {
+            if i < ERROR_ROWS {
                 let _ = write!(
                     ours_text,
                     "; from the measured velocity AEC {}, PI {}",
@@ -821,7 +1110,7 @@ fn table2(results: &Results, out: &mut Out) -> Measured<()> {
                     fmt_q(measured[1][i])
                 );
             }
-            if i == 4 {
+            if i == INTEGRAL_ROW {
                 let _ = write!(
                     ours_text,
                     "; ∫u² dt over the {:.1} s window: AEC {:.3}, PI {:.3}",
@@ -830,18 +1119,7 @@ fn table2(results: &Results, out: &mut Out) -> Measured<()> {
                     qp.integral_u_squared
                 );
             }
-            out.claims.push(Claim {
-                source: format!("Table II, {}", PROFILES[p]),
-                statement: (*qname).to_owned(),
-                paper: format!(
-                    "AEC {}, PI {} (AEC/PI {paper_ratio:.3})",
-                    fmt_q(paper[0][i]),
-                    fmt_q(paper[1][i])
-                ),
-                ours: ours_text,
-                criterion,
-                verdict: Verdict::from(ok),
-            });
+            cells.push(measurement(Observation::Value(ratio), ours_text));
         }
         // The side-by-side file.
         let no_ff = completed(res, "pi_no_ff").ok().map(|t| {
@@ -856,12 +1134,13 @@ fn table2(results: &Results, out: &mut Out) -> Measured<()> {
         );
         let _ = writeln!(
             md,
-            "| quantifier | paper AEC | paper PI | ours AEC | ours PI | ours AEC, e_m | ours PI, e_m | ours pi_no_ff |"
+            "| quantifier | paper AEC | paper PI | ours AEC | ours PI | ours AEC, e_m | ours PI, \
+             e_m | ours pi_no_ff |"
         );
         let _ = writeln!(md, "|---|---|---|---|---|---|---|---|");
         for (i, qname) in QUANTIFIERS.iter().enumerate() {
             let m = |c: usize| {
-                if i < 3 {
+                if i < ERROR_ROWS {
                     fmt_q(measured[c][i])
                 } else {
                     "".into()
@@ -896,8 +1175,21 @@ fn table2(results: &Results, out: &mut Out) -> Measured<()> {
             let rig = rig(&res.scenario)?;
             let f40 = rig.friction.steady_state_force(40.0);
             out.notes.push(format!(
-                "Mean command at 40 rad/s: Table II prints 0.6168 (AEC) and 0.6499 (PI), well below Table I's F_C + σ2·40 = {f40:.3} N m, which our feedforward and plant share (ours: AEC {:.4}, PI {:.4}). The rig's viscous friction at 40 rad/s was then about (0.6168 − 0.38)/40 = 0.0059 N m s/rad, not 0.011; and a feedforward with Table I's σ2 would have left a 0.2 N m bias that the AEC's proportional part cannot supply with Table II's mean |e| = 0.04 (k_v·0.04 = 0.0035 N m). So the experiments' friction compensation was not Table I's model as printed. The `aec_inexact_ff` run of `{NO_FF}` shows what such a bias does to the AEC.",
-                qa.mean_u, qp.mean_u
+                "Mean command at 40 rad/s: Table II prints {} (AEC) and {} (PI), well below Table \
+                 I's F_C + σ2·40 = {f40:.3} N m, which our feedforward and plant share (ours: AEC \
+                 {:.4}, PI {:.4}). The rig's viscous friction at 40 rad/s was then about ({} − \
+                 0.38)/40 = 0.0059 N m s/rad, not 0.011; and a feedforward with Table I's σ2 \
+                 would have left a 0.2 N m bias that the AEC's proportional part cannot supply \
+                 with Table II's mean |e| = {:.2} (k_v·{:.2} = 0.0035 N m). So the experiments' \
+                 friction compensation was not Table I's model as printed. The `aec_inexact_ff` \
+                 run of `{NO_FF}` shows what such a bias does to the AEC.",
+                paper[0][MEAN_U_ROW],
+                paper[1][MEAN_U_ROW],
+                qa.mean_u,
+                qp.mean_u,
+                paper[0][MEAN_U_ROW],
+                paper[0][1],
+                paper[0][1]
             ));
         }
         if let Some((row, _, _)) = &no_ff {
@@ -909,36 +1201,41 @@ fn table2(results: &Results, out: &mut Out) -> Measured<()> {
                 && let Some(w) = whole_no
             {
                 out.notes.push(format!(
-                        "Which PI: the comparison uses the PI *with* the friction feedforward, eq. (42) with H(s) = k_P + k_I/s and s = 0, so that AEC and PI differ only in H(s) and ẑ1, which is what eq. (45) and Fig. 7 compare. Without it (`pi_no_ff`) the integrator absorbs the friction: at 40 rad/s its mean |e| over the window is {} (with: {}), but it starts with a {:.2} rad/s transient (with: {:.2}) while the integrator builds up 0.82 N m.",
-                        fmt_q(row[1]),
-                        fmt_q(ours[1][1]),
-                        w.max_abs_error,
-                        whole_pi.max_abs_error
-                    ));
+                    "Which PI: the comparison uses the PI *with* the friction feedforward, eq. \
+                     (42) with H(s) = k_P + k_I/s and s = 0, so that AEC and PI differ only in \
+                     H(s) and ẑ1, which is what eq. (45) and Fig. 7 compare. Without it \
+                     (`pi_no_ff`) the integrator absorbs the friction: at 40 rad/s its mean |e| \
+                     over the window is {} (with: {}), but it starts with a {:.2} rad/s \
+                     transient (with: {:.2}) while the integrator builds up 0.82 N m.",
+                    fmt_q(row[1]),
+                    fmt_q(ours[1][1]),
+                    w.max_abs_error,
+                    whole_pi.max_abs_error
+                ));
             }
         }
     }
     let (abs_md, rel_md) = report_file(results, "aec-rig-table2.md");
     match std::fs::write(&abs_md, md) {
         Ok(()) => out.notes.push(format!(
-            "Table II laid out in full beside the paper's, with the measured-velocity errors and the PI without feedforward: [{}]({}).",
+            "Table II laid out in full beside the paper's, with the measured-velocity errors and \
+             the PI without feedforward: [{}]({}).",
             rel_md.display(),
             rel_md.display()
         )),
-        Err(e) => out.notes.push(format!("the Table II file could not be written: {e}")),
+        Err(e) => out
+            .notes
+            .push(format!("the Table II file could not be written: {e}")),
     }
     out.notes.push(
-        "Table II in simulation: the AEC is far better than the PI at every profile, v_d1 included, \
-         by more than the paper found. On the modelled rig the disturbance is exactly of the AEC's \
-         model (one harmonic whose amplitude follows the friction level) and the friction \
-         feedforward is exact, so the AEC's residual error is set by the encoder's quantisation; the \
-         real rig's residual (Table II: AEC mean |e| 0.04–0.10 rad/s) came from what the model \
-         does not have. The PI's errors are of the paper's size (its disturbance rejection is \
-         linear and set by |T_PI|): with ε chosen from Table II's var u they come out within a \
-         factor 2 of the paper's."
-            .into(),
+        include_str!("../notes/aec_rig/07-table2-in-simulation.md")
+            .trim_end()
+            .to_owned(),
     );
-    Ok(())
+    let n = cells.len();
+    cells
+        .try_into()
+        .map_err(|_| format!("{n} Table II cells measured, {TABLE2_CELLS} declared"))
 }
 
 /// Fig. 8: the AEC and the PI at 40 rad/s over the last 10 s of the run.
@@ -1007,13 +1304,36 @@ fn fig8(
             ],
         ),
     ];
-    out.figure(results, "aec-rig-fig8.png", "Fig. 8: AEC and PI on the rig at v_d = 40 rad/s", "Fig. 8 reproduced (Table II, v_d2 = 40 rad/s, the last 10 s): errors and commands of the AEC and the PI; the AEC's error alone, from the true and from the measured velocity", &panels, 2);
+    out.figure(
+        results,
+        "aec-rig-fig8.png",
+        "Fig. 8: AEC and PI on the rig at v_d = 40 rad/s",
+        "Fig. 8 reproduced (Table II, v_d2 = 40 rad/s, the last 10 s): errors and commands of \
+         the AEC and the PI; the AEC's error alone, from the true and from the measured velocity",
+        &panels,
+        2,
+    );
     Ok(())
+}
+
+/// The plant integration against an independent method.
+fn integration_claim() -> ClaimSpec {
+    ClaimSpec {
+        source: "implementation check".into(),
+        statement: "the stiff rig (LuGre bristles relaxing at up to 34 000 1/s) is integrated \
+                    accurately"
+            .into(),
+        paper: "—".into(),
+        criterion: Criterion::Below {
+            bound: 1e-6,
+            rule: "below {bound:e} rad/s".into(),
+        },
+    }
 }
 
 /// The Table II v_d4 runs (30–50 rad/s, the stiffest) again with Dormand–Prince at a
 /// tight tolerance, an independent method: the largest velocity difference.
-fn integration_check(results: &Results, out: &mut Out) -> Measured<()> {
+fn integration_check(results: &Results) -> Measured<[Measurement; 1]> {
     use eccentric_sim::ode::Integrator;
     use rayon::prelude::*;
     let res = scenario(results, TABLE2[3])?;
@@ -1044,21 +1364,61 @@ fn integration_check(results: &Results, out: &mut Out) -> Measured<()> {
         })
         .collect::<Measured<Vec<f64>>>()?;
     let worst = differences.into_iter().fold(0.0, f64::max);
-    out.claims.push(Claim {
-        source: "implementation check".into(),
-        statement: "the stiff rig (LuGre bristles relaxing at up to 34 000 1/s) is integrated accurately".into(),
-        paper: "—".into(),
-        ours: format!(
-            "`{}` (AEC and PI, 40 s at 30–50 rad/s): {was:?} against Dormand–Prince at rtol 1e-12, largest velocity difference {worst:.1e} rad/s (the encoder's resolution per sample is 0.052 rad/s)",
+    Ok([measurement(
+        Observation::Value(worst),
+        format!(
+            "`{}` (AEC and PI, 40 s at 30–50 rad/s): {was:?} against Dormand–Prince at rtol \
+             1e-12, largest velocity difference {worst:.1e} rad/s (the encoder's resolution per \
+             sample is 0.052 rad/s)",
             TABLE2[3]
         ),
-        criterion: "below 1e-6 rad/s".into(),
-        verdict: Verdict::from(worst < 1e-6),
-    });
-    Ok(())
+    )])
 }
 
-fn no_feedforward(results: &Results, out: &mut Out) -> Measured<()> {
+/// Sec. V's last observation: the AEC without friction compensation.
+fn no_feedforward_claims() -> [ClaimSpec; 2] {
+    // "At most twice", with the floor the comparison takes below ZHAT_ERROR_FLOOR.
+    let twice = 2.0;
+    [
+        ClaimSpec {
+            source: "Sec. V, last paragraph".into(),
+            statement: "without friction compensation the estimate θ̂ oscillates strongly".into(),
+            paper: "\"a high-oscillatory behavior on the estimate θ̂\" (drift, bursting)".into(),
+            criterion: Criterion::InRange {
+                low: 10.0,
+                high: f64::INFINITY,
+                rule: "the std of θ̂ without (and with the inexact) feedforward at least {low}× \
+                       the one with it"
+                    .into(),
+            },
+        },
+        ClaimSpec {
+            source: "Sec. V, last paragraph".into(),
+            statement: "this does not change much the time profile of ẑ1".into(),
+            paper: "\"this does not change much the time-profile of z1\"".into(),
+            criterion: Criterion::All {
+                parts: vec![
+                    Criterion::Observed {
+                        rule: "without F̂ the run completes".into(),
+                    },
+                    Criterion::InRange {
+                        low: 0.0,
+                        high: twice,
+                        rule: format!(
+                            "RMS(ẑ1 − d) is at most twice the one with F̂ (or {} N m)",
+                            twice * ZHAT_ERROR_FLOOR
+                        )
+                        .into(),
+                    },
+                ],
+                joiner: " and ",
+            },
+        },
+    ]
+}
+
+/// Measures [`no_feedforward_claims`] and draws θ̂ of the three runs.
+fn no_feedforward(results: &Results, out: &mut Out) -> Measured<[Measurement; 2]> {
     let res = scenario(results, NO_FF)?;
     let s = &res.scenario;
     let (p0, p1) = window(s, "predictor")?;
@@ -1070,12 +1430,12 @@ fn no_feedforward(results: &Results, out: &mut Out) -> Measured<()> {
     let th_inexact = stats(&inexact.result.trace, "theta_hat", p0, p1)?;
     let ratio = th_none.std / th_with.std;
     let ratio_inexact = th_inexact.std / th_with.std;
-    out.claims.push(Claim {
-        source: "Sec. V, last paragraph".into(),
-        statement: "without friction compensation the estimate θ̂ oscillates strongly".into(),
-        paper: "\"a high-oscillatory behavior on the estimate θ̂\" (drift, bursting)".into(),
-        ours: format!(
-            "θ̂ over [{p0}, {p1}] s (predictor, 30 rad/s): with F̂ {:.4} ± {:.4}; without F̂ between {:.1} and {:.1} (std {:.2}, {ratio:.0}×); with F̂'s σ2 = 0.0059 (a 0.15 N m bias) between {:.2} and {:.2} (std {:.3}, {ratio_inexact:.0}×)",
+    let oscillation = measurement(
+        Observation::Values(vec![ratio, ratio_inexact]),
+        format!(
+            "θ̂ over [{p0}, {p1}] s (predictor, 30 rad/s): with F̂ {:.4} ± {:.4}; without F̂ \
+             between {:.1} and {:.1} (std {:.2}, {ratio:.0}×); with F̂'s σ2 = 0.0059 (a 0.15 N m \
+             bias) between {:.2} and {:.2} (std {:.3}, {ratio_inexact:.0}×)",
             th_with.mean,
             th_with.std,
             th_none.min,
@@ -1085,9 +1445,7 @@ fn no_feedforward(results: &Results, out: &mut Out) -> Measured<()> {
             th_inexact.max,
             th_inexact.std
         ),
-        criterion: "the std of θ̂ without (and with the inexact) feedforward at least 10× the one with it".into(),
-        verdict: Verdict::from(ratio >= 10.0 && ratio_inexact >= 10.0),
-    });
+    );
     let stop = |r: &Run| {
         r.result.stop.as_ref().map_or("completed".to_owned(), |s| {
             format!("diverged at t = {:.2} s", s.t)
@@ -1110,21 +1468,21 @@ fn no_feedforward(results: &Results, out: &mut Out) -> Measured<()> {
         dist(&none.result.trace)?,
         dist(&inexact.result.trace)?,
     );
-    let ok = none.result.stop.is_none() && e_none <= 2.0 * e_with.max(0.01);
-    out.claims.push(Claim {
-        source: "Sec. V, last paragraph".into(),
-        statement: "this does not change much the time profile of ẑ1".into(),
-        paper: "\"this does not change much the time-profile of z1\"".into(),
-        ours: format!(
-            "RMS(ẑ1 − d) over [{p0}, {p1}] s: with F̂ {e_with:.4} N m, without {e_none:.3} N m, inexact {e_inexact:.3} N m (Λ = {:.3} N m). Switched to compensation at t = 10 s: with F̂ {}, without {}, inexact {}",
+    let profile = measurement(
+        Observation::Each(vec![
+            Observation::Fact(none.result.stop.is_none()),
+            Observation::Value(e_none / e_with.max(ZHAT_ERROR_FLOOR)),
+        ]),
+        format!(
+            "RMS(ẑ1 − d) over [{p0}, {p1}] s: with F̂ {e_with:.4} N m, without {e_none:.3} N m, \
+             inexact {e_inexact:.3} N m (Λ = {:.3} N m). Switched to compensation at t = 10 s: \
+             with F̂ {}, without {}, inexact {}",
             rig(s)?.amplitude(30.0),
             stop(run(res, "aec")?),
             stop(none),
             stop(inexact)
         ),
-        criterion: "without F̂ the run completes and RMS(ẑ1 − d) is at most twice the one with F̂ (or 0.02 N m)".into(),
-        verdict: Verdict::from(ok),
-    });
+    );
     // θ̂ of the three, each on its own scale.
     let mut panels = Vec::new();
     for (name, title) in [
@@ -1148,16 +1506,23 @@ fn no_feedforward(results: &Results, out: &mut Out) -> Measured<()> {
             log_y: false,
         });
     }
-    out.figure(results, "aec-rig-no-ff-theta.png", "θ̂ of the AEC at 30 rad/s (predictor mode)", &format!("Sec. V: θ̂ in predictor mode (before compensation starts at {p1} s) with, without, and with an inexact friction feedforward; note the scales"), &panels, 3);
-    out.notes.push(
-        "Without friction compensation the observer sees the friction's mean (0.71 N m at 30 rad/s) as \
-         part of the disturbance; the internal model (6)–(7) has no constant mode except at θ̂ = 0, so \
-         θ̂ and ẑ2 drift, and once compensation is on the loop diverges. An integrator (a constant \
-         state) in the internal model, or a projection of θ̂, would make the AEC robust to a residual \
-         bias; neither is in the paper and neither is implemented."
-            .into(),
+    out.figure(
+        results,
+        "aec-rig-no-ff-theta.png",
+        "θ̂ of the AEC at 30 rad/s (predictor mode)",
+        &format!(
+            "Sec. V: θ̂ in predictor mode (before compensation starts at {p1} s) with, without, \
+             and with an inexact friction feedforward; note the scales"
+        ),
+        &panels,
+        3,
     );
-    Ok(())
+    out.notes.push(
+        include_str!("../notes/aec_rig/08-without-friction-compensation.md")
+            .trim_end()
+            .to_owned(),
+    );
+    Ok([oscillation, profile])
 }
 
 /// First time at which `|θ̂|` exceeds `limit`, if any.
@@ -1171,15 +1536,79 @@ fn burst_time(trace: &TimeResponse, limit: f64) -> Measured<Option<f64>> {
         .map(|(t, _)| *t))
 }
 
-fn reversals(results: &Results, out: &mut Out) -> Measured<()> {
+/// Velocity reversals: the AEC as printed and the two remedies.
+fn reversal_claims() -> [ClaimSpec; 3] {
+    [
+        ClaimSpec {
+            source: "Sec. IV-A (end)".into(),
+            statement: "the velocity zero crossings are the conceptual problem: Λ follows \
+                        sign(v) (41), which the internal model does not"
+                .into(),
+            paper: "\"the only conceptual problem lies on the velocity zero crossings\"; \
+                    evaluated by experiments (not shown)"
+                .into(),
+            criterion: Criterion::Any {
+                parts: vec![
+                    Criterion::Observed {
+                        rule: "the printed AEC bursts".into(),
+                    },
+                    // Our mean |e| over the PI's.
+                    Criterion::Above {
+                        bound: 1.0,
+                        rule: "is worse than the PI over the last 20 s".into(),
+                    },
+                ],
+                joiner: " or ",
+            },
+        },
+        ClaimSpec {
+            source: "our remedy (`flip_on_reversal`)".into(),
+            statement: "changing the sign of ẑ1 and ẑ2 when the velocity crosses ±1 rad/s (as \
+                        z1, z2 do by (41)) removes the problem"
+                .into(),
+            paper: "— (the paper proposes no remedy)".into(),
+            criterion: Criterion::All {
+                parts: vec![
+                    Criterion::Observed {
+                        rule: "no burst".into(),
+                    },
+                    // Our mean |e| over the PI's.
+                    Criterion::Below {
+                        bound: 1.0,
+                        rule: "mean |e| over the last 20 s below the PI's".into(),
+                    },
+                    Criterion::Near {
+                        tolerance: 0.15,
+                        rule: "mean θ̂ within {tolerance} % of ω²".into(),
+                    },
+                ],
+                joiner: ", ",
+            },
+        },
+        ClaimSpec {
+            source: "our remedy (`freeze_adaptation`)".into(),
+            statement: "freezing the adaptation alone (θ̂ held while |v| < 1 rad/s) is not a \
+                        remedy"
+                .into(),
+            paper: "—".into(),
+            criterion: Criterion::Observed {
+                rule: "the frozen AEC without flipping still bursts".into(),
+            },
+        },
+    ]
+}
+
+/// Measures [`reversal_claims`] and draws θ̂ and the errors.
+fn reversals(results: &Results, out: &mut Out) -> Measured<[Measurement; 3]> {
     let res = scenario(results, REVERSAL)?;
     let s = &res.scenario;
     let rig = rig(s)?;
     let w2 = rig.frequency().powi(2);
     let (l0, l1) = window(s, "late")?;
-    let limit = 1.0;
+    let limit = BURST_LIMIT;
     let pi = completed(res, "pi")?;
     let q_pi = quantifiers(pi, l0, l1);
+    // A run's text, whether θ̂ burst (or the run diverged), and its late mean |e|.
     let describe = |name: &str| -> Measured<(String, bool, f64)> {
         let r = run(res, name)?;
         let tr = &r.result.trace;
@@ -1194,15 +1623,18 @@ fn reversals(results: &Results, out: &mut Out) -> Measured<()> {
             .unwrap_or(f64::NAN);
         let text = match (&r.result.stop, burst) {
             (Some(stop), b) => format!(
-                "`{name}`: θ̂ bursts (|θ̂| > {limit} at t = {:.1} s), the run diverges at t = {:.1} s",
+                "`{name}`: θ̂ bursts (|θ̂| > {limit} at t = {:.1} s), the run diverges at t = \
+                 {:.1} s",
                 b.unwrap_or(stop.t),
                 stop.t
             ),
             (None, Some(b)) => format!(
-                "`{name}`: θ̂ bursts (|θ̂| > {limit} at t = {b:.1} s); mean |e| over [{l0}, {l1}] s = {late:.3}"
+                "`{name}`: θ̂ bursts (|θ̂| > {limit} at t = {b:.1} s); mean |e| over [{l0}, {l1}] \
+                 s = {late:.3}"
             ),
             (None, None) => format!(
-                "`{name}`: no burst; mean |e| over [{l0}, {l1}] s = {late:.4}, mean θ̂ = {th_end:.4}"
+                "`{name}`: no burst; mean |e| over [{l0}, {l1}] s = {late:.4}, mean θ̂ = \
+                 {th_end:.4}"
             ),
         };
         Ok((text, burst.is_some() || r.result.stop.is_some(), late))
@@ -1219,40 +1651,38 @@ fn reversals(results: &Results, out: &mut Out) -> Measured<()> {
         })
         .map(|s| s.mean)
         .unwrap_or(f64::NAN);
-    out.claims.push(Claim {
-        source: "Sec. IV-A (end)".into(),
-        statement: "the velocity zero crossings are the conceptual problem: Λ follows sign(v) (41), which the internal model does not".into(),
-        paper: "\"the only conceptual problem lies on the velocity zero crossings\"; evaluated by experiments (not shown)".into(),
-        ours: format!(
+    let printed = measurement(
+        Observation::Each(vec![
+            Observation::Fact(plain_burst),
+            Observation::Value(plain_late / q_pi.mean_abs_error),
+        ]),
+        format!(
             "v_d = 20 cos(πt/2) on the rig, the AEC as printed: {plain}. The PI: mean |e| = {:.3}",
             q_pi.mean_abs_error
         ),
-        criterion: "the printed AEC bursts or is worse than the PI over the last 20 s".into(),
-        verdict: Verdict::from(plain_burst || plain_late > q_pi.mean_abs_error),
-    });
+    );
     let th_flip = stats(&run(res, "aec_flip")?.result.trace, "theta_hat", l0, l1)?;
-    let rel = (th_flip.mean - w2).abs() / w2;
-    out.claims.push(Claim {
-        source: "our remedy (`flip_on_reversal`)".into(),
-        statement: "changing the sign of ẑ1 and ẑ2 when the velocity crosses ±1 rad/s (as z1, z2 do by (41)) removes the problem".into(),
-        paper: "— (the paper proposes no remedy)".into(),
-        ours: format!(
+    let flipped = measurement(
+        Observation::Each(vec![
+            Observation::Fact(!flip_burst && !both_burst),
+            Observation::Value(flip_late / q_pi.mean_abs_error),
+            Observation::Relative {
+                value: th_flip.mean,
+                target: w2,
+            },
+        ]),
+        format!(
             "{flip}; {both}; θ̂ = {:.4} ± {:.4} vs ω² = {w2:.4} (Fig. 5: {fig5_theta:.4})",
             th_flip.mean, th_flip.std
         ),
-        criterion: "no burst, mean |e| over the last 20 s below the PI's, mean θ̂ within 15 % of ω²".into(),
-        verdict: Verdict::from(
-            !flip_burst && !both_burst && flip_late < q_pi.mean_abs_error && rel <= 0.15,
+    );
+    let frozen = measurement(
+        Observation::Fact(freeze_burst),
+        format!(
+            "{freeze}: θ̂ is spoiled after the reversal, while ẑ1 re-learns at speed, not inside \
+             the band"
         ),
-    });
-    out.claims.push(Claim {
-        source: "our remedy (`freeze_adaptation`)".into(),
-        statement: "freezing the adaptation alone (θ̂ held while |v| < 1 rad/s) is not a remedy".into(),
-        paper: "—".into(),
-        ours: format!("{freeze}: θ̂ is spoiled after the reversal, while ẑ1 re-learns at speed, not inside the band"),
-        criterion: "the frozen AEC without flipping still bursts".into(),
-        verdict: Verdict::from(freeze_burst),
-    });
+    );
     // Figure: θ̂ of each AEC, and the errors of the flipping AEC and the PI.
     let series = |name: &str, col: &str, from: f64, clip: f64| -> Measured<Series> {
         let tr = &run(res, name)?.result.trace;
@@ -1319,6 +1749,81 @@ fn reversals(results: &Results, out: &mut Out) -> Measured<()> {
             log_y: false,
         },
     ];
-    out.figure(results, "aec-rig-reversal.png", "Velocity reversals on the rig: v_d = 20 cos(πt/2)", "Reversals: θ̂ drifts and bursts unless ẑ1, ẑ2 follow the sign of v; errors of the AEC as printed, and of the flipping AEC against the PI", &panels, 2);
-    Ok(())
+    out.figure(
+        results,
+        "aec-rig-reversal.png",
+        "Velocity reversals on the rig: v_d = 20 cos(πt/2)",
+        "Reversals: θ̂ drifts and bursts unless ẑ1, ẑ2 follow the sign of v; errors of the AEC \
+         as printed, and of the flipping AEC against the PI",
+        &panels,
+        2,
+    );
+    Ok([printed, flipped, frozen])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Verdict;
+
+    #[test]
+    fn table_ii_s_rows_are_declared_from_the_printed_table() {
+        let specs = table2_claims();
+        let first = &specs[0];
+        assert_eq!(first.source, "Table II, v_d1 = 10");
+        assert_eq!(first.statement, "max |e|");
+        assert_eq!(first.paper, "AEC 0.4326, PI 0.2834 (AEC/PI 1.526)");
+        assert_eq!(
+            first.criterion.describe(),
+            "comparable: AEC/PI between 0.5 and 2"
+        );
+        // Profile v_d2, the variance of u: the last quantifier of the second profile.
+        let var_u = &specs[QUANTIFIERS.len() + U_VARIANCE_ROW];
+        assert_eq!(var_u.source, "Table II, v_d2 = 40");
+        assert_eq!(var_u.paper, "AEC 0.0024, PI 0.0026 (AEC/PI 0.923)");
+        assert_eq!(
+            var_u.criterion.describe(),
+            "similar effort: AEC/PI within ±15 %"
+        );
+        // The criteria state what Table II shows: the paper's own ratios meet them, row by
+        // row (v_d1's max |e|, where the AEC's is above the PI's, as "comparable").
+        for (k, spec) in specs.iter().enumerate() {
+            let (p, i) = (k / QUANTIFIERS.len(), k % QUANTIFIERS.len());
+            let ratio = PAPER_TABLE2[p][0][i] / PAPER_TABLE2[p][1][i];
+            let verdict = spec.judge(Ok(measurement(Observation::Value(ratio), String::new())));
+            assert_eq!(
+                verdict.verdict,
+                Verdict::Holds,
+                "{} {}",
+                spec.source,
+                spec.statement
+            );
+        }
+    }
+
+    #[test]
+    fn an_unmeasured_section_keeps_every_declared_claim_and_says_why() {
+        let section = section(&Results::default());
+        assert_eq!(
+            section.claims.len(),
+            3 + 4 + 2 + 3 + 1 + TABLE2_CELLS + 1 + 2 + 3
+        );
+        for c in &section.claims {
+            assert_ne!(c.criterion, "—", "{}", c.statement);
+            // Table II's ∫u² reading needs only the paper's numbers.
+            if c.source == "Sec. IV-C, Table II" {
+                assert_eq!(c.verdict, Verdict::Holds);
+            } else {
+                assert!(
+                    matches!(&c.verdict, Verdict::NotMeasured(why) if why.contains("not found")),
+                    "{}: {:?}",
+                    c.statement,
+                    c.verdict
+                );
+            }
+        }
+        // The notes that need no run are all there.
+        assert_eq!(section.notes.len(), 6);
+        assert!(section.notes.iter().all(|n| !n.ends_with('\n')));
+    }
 }
