@@ -54,23 +54,16 @@ fn continuous_model(s: &Scenario) -> Measured<ContinuousAec> {
 
 pub(super) fn section(results: &Results) -> Section {
     let mut figures = Vec::new();
-    let mut notes = vec![
-        "Initial conditions are not given in the paper: the plant starts at the reference \
-         (x = 0, v = v_d(0) = 20 rad/s), the observer's v̂ at the measured velocity, \
-         θ̂ = ẑ1 = ẑ2 = 0. θ̂'s transient depends on this choice."
-            .to_owned(),
-        "v_d = 20 cos(π/2)t is read as v_d(t) = 20 cos(πt/2) (docs/errata.md#aec-4); the \
-         velocity reverses every 2 s and the compensator runs through the reversals."
-            .to_owned(),
-        "Eq. (27) is implemented as the observer J dv̂/dt = … and eq. (30) with J/2 in \
-         place of the misprinted σ/2 (docs/errata.md#aec-1, #aec-3). No acceleration is \
-         measured."
-            .to_owned(),
-        "The compensator is sampled at 1 ms (observer: one RK4 step per sample over the \
-         held command and the linearly interpolated velocity); the plant is integrated \
-         with 10 RK4 substeps per sample."
-            .to_owned(),
-    ];
+    // The static notes, one Markdown file each under `notes/aec_simulation/`.
+    let mut notes: Vec<String> = [
+        include_str!("../notes/aec_simulation/01-initial-conditions.md"),
+        include_str!("../notes/aec_simulation/02-reference-reading.md"),
+        include_str!("../notes/aec_simulation/03-observer-and-misprints.md"),
+        include_str!("../notes/aec_simulation/04-sampling.md"),
+    ]
+    .iter()
+    .map(|n| n.trim_end().to_owned())
+    .collect();
     // The model is read from the scenario even if its run stopped, so that every claim's
     // text (some name the scenario's ω² and switch-on time) is the same measured or not.
     let model = results
