@@ -1780,7 +1780,7 @@ mod tests {
         // Profile v_d2, the variance of u: the last quantifier of the second profile.
         let var_u = &specs[QUANTIFIERS.len() + U_VARIANCE_ROW];
         assert_eq!(var_u.source, "Table II, v_d2 = 40");
-        assert_eq!(var_u.paper, "AEC 0.0024, PI 0.0026 (AEC/PI 0.923)");
+        assert_eq!(var_u.paper, "AEC 2.40e-3, PI 2.60e-3 (AEC/PI 0.923)");
         assert_eq!(
             var_u.criterion.describe(),
             "similar effort: AEC/PI within ±15 %"
