@@ -28,6 +28,7 @@ use crate::simulate::{Simulated, Simulation, base_columns, simulate};
 use crate::trace::ColumnSpec;
 use eccentric::ConfigError;
 use eccentric::aec::{AecConfig, AecState};
+use eccentric::fault::Plausibility;
 use eccentric::friction::{
     FrictionCompensated, FrictionCompensatedState, FrictionFeedforwardConfig,
 };
@@ -212,6 +213,37 @@ pub struct RepetitiveDesign {
 }
 
 impl ControllerKind {
+    /// The same compensator with the plausibility check `check` on the measurement it
+    /// reads (issue 11, [`eccentric::fault`]): the speed for the AEC, the PI and the
+    /// repetitive compensator, the measured output `y` for the AFC; for a compensator
+    /// with the friction feedforward, the compensator it adds to (the feedforward reads
+    /// only the reference, whose finiteness it always checks); for the lookup table, its
+    /// speed loop's PI (the table's own angle and speed stay checked for finiteness); for
+    /// the harmonic AFC, the composition, which refuses a sample before its PI sees it.
+    /// `None` for the open loop, which reads nothing.
+    pub fn with_plausibility(mut self, check: Plausibility<f64>) -> Option<Self> {
+        match &mut self {
+            ControllerKind::Aec { config, .. } => *config = config.with_plausibility(check),
+            ControllerKind::Pi { config } => *config = config.with_plausibility(check),
+            ControllerKind::OpenLoop => return None,
+            ControllerKind::WithFrictionFeedforward { inner, .. } => {
+                let taken = core::mem::replace(inner.as_mut(), ControllerKind::OpenLoop);
+                **inner = taken.with_plausibility(check)?;
+            }
+            ControllerKind::Afc { sampled, .. } => {
+                sampled.config = sampled.config.with_plausibility(check);
+            }
+            ControllerKind::Repetitive { config, .. } => {
+                *config = config.clone().with_plausibility(check);
+            }
+            ControllerKind::LookupTable { pi, .. } => *pi = pi.with_plausibility(check),
+            ControllerKind::HarmonicAfc { config } => {
+                **config = config.with_plausibility(check);
+            }
+        }
+        Some(self)
+    }
+
     /// A fresh compensator in its initial state: the core configuration in the generic
     /// [`Adapted`] (the AEC switched from predictor to compensator at
     /// `compensate_after`, the repetitive compensator with its `stall_timeout`).

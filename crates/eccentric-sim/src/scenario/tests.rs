@@ -310,3 +310,75 @@ fn windows_are_validated() {
     );
     assert_eq!(parse(&ok).unwrap().windows[0].name, "late");
 }
+
+/// The design example's compensator with `plausibility = {fields}` in its table.
+fn with_plausibility(fields: &str) -> String {
+    variant(
+        "compensate_after = 5.0",
+        &format!("plausibility = {{ {fields} }}\ncompensate_after = 5.0"),
+    )
+}
+
+#[test]
+fn a_plausibility_table_checks_the_speed_the_compensator_reads() {
+    let s = parse(&with_plausibility(
+        "min = -15.0, max = 15.0, max_rate = 1e4",
+    ))
+    .unwrap();
+    let ControllerKind::Aec { config, .. } = &s.controllers[0].kind else {
+        panic!("an AEC")
+    };
+    let p = config.plausibility().params();
+    assert_eq!((p.min, p.max, p.max_rate), (-15.0, 15.0, 1e4));
+    // An absent bound is none.
+    let s = parse(&with_plausibility("max = 15.0")).unwrap();
+    let ControllerKind::Aec { config, .. } = &s.controllers[0].kind else {
+        panic!("an AEC")
+    };
+    let p = config.plausibility().params();
+    assert_eq!(
+        (p.min, p.max, p.max_rate),
+        (f64::NEG_INFINITY, 15.0, f64::INFINITY)
+    );
+    // The reference swings to ±20 rad/s, so a ±15 rad/s range refuses the samples
+    // above it, which the unbounded default never does: the check reaches the loop.
+    let faults = |s: &Scenario| {
+        let run = s.run_one(&s.controllers[0]);
+        *run.trace
+            .column("faults")
+            .expect("the fault count")
+            .last()
+            .unwrap()
+    };
+    assert!(faults(&s) > 100.0, "{}", faults(&s));
+    assert_eq!(faults(&parse(DESIGN_EXAMPLE).unwrap()), 0.0);
+}
+
+#[test]
+fn a_bad_plausibility_table_is_refused_at_its_field() {
+    for (fields, field, says) in [
+        ("min = 5.0, max = 1.0", "max", "below the upper bound"),
+        ("min = nan, max = 1.0", "min", "finite"),
+        ("max_rate = 0.0", "max_rate", "positive"),
+    ] {
+        let t = with_plausibility(fields);
+        refused(
+            &t,
+            &format!("controller[0].plausibility.{field}"),
+            line_of(&t, "plausibility"),
+            says,
+        );
+    }
+    let t = with_plausibility("maximum = 1.0");
+    let e = parse(&t).expect_err("an unknown field");
+    assert!(e.to_string().contains("maximum"), "{e}");
+    let t = format!(
+        "{DESIGN_EXAMPLE}\n[[controller]]\nname = \"off\"\ntype = \"open_loop\"\nplausibility = {{ max = 1.0 }}\n"
+    );
+    refused(
+        &t,
+        "controller[1].plausibility",
+        line_of(&t, "plausibility"),
+        "reads no measurement",
+    );
+}

@@ -10,6 +10,7 @@ use crate::scenario::source::{Document, FieldPath, ScenarioError};
 use crate::scenario::{ControllerKind, ControllerSpec, PlantSpec};
 use crate::sensor::SensorConfig;
 use crate::simulate::Simulation;
+use eccentric::fault::{Plausibility, PlausibilityParams};
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use toml::Spanned;
@@ -67,7 +68,47 @@ pub(crate) const RESERVED_NAMES: &[&str] = &["comparison", "metrics"];
 pub(crate) const MAX_NAME_LEN: usize = 100;
 
 /// The fields every `[[controller]]` table has besides its type's own.
-pub(super) const SKIP: &[&str] = &["type", "name"];
+pub(super) const SKIP: &[&str] = &["type", "name", "plausibility"];
+
+/// `plausibility = { min, max, max_rate }`: the check of the measurement a compensator
+/// reads ([`ControllerKind::with_plausibility`]); each bound defaults to none.
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PlausibilityRaw {
+    min: Option<f64>,
+    max: Option<f64>,
+    max_rate: Option<f64>,
+}
+
+/// The controller `kind` at `cp` with its table's `plausibility`, if it has one.
+fn with_plausibility(
+    doc: &Document<'_>,
+    cp: &FieldPath,
+    kind: ControllerKind,
+) -> Result<ControllerKind, ScenarioError> {
+    let pp = cp.key("plausibility");
+    let Some(item) = doc.get(&pp) else {
+        return Ok(kind);
+    };
+    let raw: PlausibilityRaw = doc.value(&pp, item)?;
+    let check = Plausibility::new(PlausibilityParams {
+        min: raw.min.unwrap_or(f64::NEG_INFINITY),
+        max: raw.max.unwrap_or(f64::INFINITY),
+        max_rate: raw.max_rate.unwrap_or(f64::INFINITY),
+    })
+    .map_err(|e| {
+        // The core names the pair `plausible_range`; the file has two fields, and the one
+        // at fault is the NaN, or else the upper bound that is not above the lower.
+        let field = match e.field() {
+            "plausible_range" if raw.min.is_some_and(f64::is_nan) => "min",
+            "plausible_range" => "max",
+            other => other,
+        };
+        doc.error(&pp.key(field), e.to_string())
+    })?;
+    kind.with_plausibility(check)
+        .ok_or_else(|| doc.error(&pp, "the open loop reads no measurement to check"))
+}
 
 /// A compensator's own validation names its parameter: the error at that field of the
 /// compensator's table (or at `simulation.sample_time`, which every configuration gets).
@@ -165,7 +206,7 @@ pub(super) fn controllers(
             ));
         }
         let (_, parse) = dispatch(doc, &cp, "controller type", CONTROLLER_TYPES)?;
-        let kind = parse(&cx, &cp, item)?;
+        let kind = with_plausibility(doc, &cp, parse(&cx, &cp, item)?)?;
         out.push(ControllerSpec { name, kind });
     }
     Ok(out)
