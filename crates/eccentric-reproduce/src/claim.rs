@@ -76,6 +76,69 @@ pub enum Criterion {
         /// Why, after the numbers.
         remark: &'static str,
     },
+    // --- afc section ---
+    /// One number against `bound`, on [`Observation::Value`], or on
+    /// [`Observation::Relative`] as the fraction `value / |target|`: the text is
+    /// `{subject} {bound}{tail}`, the bound printed as `shown` says (with
+    /// [`Shown::InWords`] the words state it: "a negative slope" for `< 0`).
+    Compare {
+        /// The words before the bound, the relation's among them ("late RMS below").
+        subject: &'static str,
+        /// How the quantity must stand to the bound.
+        relation: Relation,
+        /// The bound.
+        bound: f64,
+        /// How the bound is printed.
+        shown: Shown,
+        /// The words after it, with their leading space or comma (" of open loop").
+        tail: &'static str,
+    },
+    /// `value` in `[low, high)`, on [`Observation::Value`]: "{subject} {low}–{high}{tail}".
+    Between {
+        /// The least value.
+        low: f64,
+        /// The bound it stays below.
+        high: f64,
+        /// The words before the range.
+        subject: &'static str,
+        /// The words after it.
+        tail: &'static str,
+    },
+    /// A range measured over the run equals `[low, high]` (to `tolerance`, the rounding
+    /// of the reading, not printed), on [`Observation::Values`] `[least, largest]`:
+    /// "spans [3, 33] rad/s".
+    Spans {
+        /// The range's lower end.
+        low: f64,
+        /// Its upper end.
+        high: f64,
+        /// How far an end may be from the stated one.
+        tolerance: f64,
+        /// The unit, printed after the range.
+        unit: &'static str,
+    },
+    /// A judgement stated in words, on [`Observation::Met`]: whether the measuring
+    /// function saw it (a run stopped for divergence, two traces of the same length).
+    Qualitative {
+        /// The rule, as the report states it.
+        rule: &'static str,
+    },
+    /// Exactly `count` values, each meeting `each` (on [`Observation::Value`]), on
+    /// [`Observation::Values`]; the text is `each`'s.
+    EachOf {
+        /// How many values must have been measured.
+        count: usize,
+        /// The criterion every value meets.
+        each: Box<Criterion>,
+    },
+    /// Every part holds on its own observation, in order, on [`Observation::Each`] with
+    /// as many observations as parts; the text is the parts' joined by `joiner`.
+    AllOf {
+        /// The criteria, all of which must hold.
+        parts: Vec<Criterion>,
+        /// What stands between their texts.
+        joiner: &'static str,
+    },
 }
 
 impl Criterion {
@@ -107,6 +170,35 @@ impl Criterion {
                 remark,
                 ..
             } => format!("{rule} (ratio {}–{}); {remark}", num(*low), num(*high)),
+            // --- afc section ---
+            Criterion::Compare {
+                subject,
+                bound,
+                shown,
+                tail,
+                ..
+            } => match shown {
+                Shown::Percent => format!("{subject} {} %{tail}", num(100.0 * bound)),
+                Shown::Exponent => format!("{subject} {bound:e}{tail}"),
+                Shown::Plain => format!("{subject} {}{tail}", num(*bound)),
+                Shown::InWords => format!("{subject}{tail}"),
+            },
+            Criterion::Between {
+                low,
+                high,
+                subject,
+                tail,
+            } => format!("{subject} {}–{}{tail}", num(*low), num(*high)),
+            Criterion::Spans {
+                low, high, unit, ..
+            } => format!("spans [{}, {}] {unit}", num(*low), num(*high)),
+            Criterion::Qualitative { rule } => (*rule).to_owned(),
+            Criterion::EachOf { each, .. } => each.describe(),
+            Criterion::AllOf { parts, joiner } => parts
+                .iter()
+                .map(Criterion::describe)
+                .collect::<Vec<_>>()
+                .join(joiner),
         }
     }
 
@@ -130,6 +222,55 @@ impl Criterion {
                 },
                 Values(v),
             ) => v.len() == *count && v.iter().all(|r| (*low..*high).contains(r)),
+            // --- afc section ---
+            (
+                Criterion::Compare {
+                    relation, bound, ..
+                },
+                Value(v),
+            ) => relation.test(*v, *bound),
+            (
+                Criterion::Compare {
+                    relation, bound, ..
+                },
+                Relative { value, target },
+            ) => relation.test(value / target.abs(), *bound),
+            (Criterion::Between { low, high, .. }, Value(v)) => (*low..*high).contains(v),
+            (
+                Criterion::Spans {
+                    low,
+                    high,
+                    tolerance,
+                    ..
+                },
+                Values(v),
+            ) => match v.as_slice() {
+                [a, b] => (a - low).abs() < *tolerance && (b - high).abs() < *tolerance,
+                _ => false,
+            },
+            (Criterion::Qualitative { .. }, Observation::Met(seen)) => *seen,
+            (Criterion::EachOf { count, each }, Values(v)) => {
+                if v.len() != *count {
+                    return Some(false);
+                }
+                for x in v {
+                    if !each.holds(&Value(*x))? {
+                        return Some(false);
+                    }
+                }
+                true
+            }
+            (Criterion::AllOf { parts, .. }, Observation::Each(obs)) => {
+                if obs.len() != parts.len() {
+                    return None;
+                }
+                for (part, o) in parts.iter().zip(obs) {
+                    if !part.holds(o)? {
+                        return Some(false);
+                    }
+                }
+                true
+            }
             _ => return None,
         })
     }
@@ -149,6 +290,11 @@ pub enum Observation {
     },
     /// Several numbers (ratios, one per refinement).
     Values(Vec<f64>),
+    // --- afc section ---
+    /// Whether a qualitative rule was seen to hold in the run (a loop diverged).
+    Met(bool),
+    /// One observation per part of a [`Criterion::AllOf`], in its order.
+    Each(Vec<Observation>),
 }
 
 /// A measurement: the observation the verdict is decided on and the "ours" column.
@@ -199,6 +345,46 @@ impl ClaimSpec {
             verdict,
         }
     }
+}
+
+// --- afc section ---
+/// How a quantity of [`Criterion::Compare`] must stand to its bound.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Relation {
+    /// `<`.
+    Below,
+    /// `≤`.
+    AtMost,
+    /// `≥`.
+    AtLeast,
+    /// `>`.
+    Above,
+}
+
+impl Relation {
+    /// Whether `value` stands so to `bound`; a NaN never does.
+    fn test(self, value: f64, bound: f64) -> bool {
+        match self {
+            Relation::Below => value < bound,
+            Relation::AtMost => value <= bound,
+            Relation::AtLeast => value >= bound,
+            Relation::Above => value > bound,
+        }
+    }
+}
+
+// --- afc section ---
+/// How [`Criterion::Compare`] prints its bound.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Shown {
+    /// As a percentage: `0.01` is "1 %".
+    Percent,
+    /// In exponent form: "1e-9".
+    Exponent,
+    /// As the number: "0.8".
+    Plain,
+    /// Not printed: the subject's words state it ("the open left half-plane" for `< 0`).
+    InWords,
 }
 
 #[cfg(test)]
@@ -270,5 +456,120 @@ mod tests {
             ours: "99.9×".into(),
         }));
         assert_eq!((c.verdict, c.ours.as_str()), (Verdict::Fails, "99.9×"));
+    }
+
+    // --- afc section ---
+    #[test]
+    fn a_comparison_prints_its_bound_as_it_judges_by_it() {
+        let below = |shown, subject, tail| Criterion::Compare {
+            subject,
+            relation: Relation::Below,
+            bound: 0.01,
+            shown,
+            tail,
+        };
+        let c = below(Shown::Percent, "late RMS below", " of open loop");
+        assert_eq!(c.describe(), "late RMS below 1 % of open loop");
+        let rel = |value| Observation::Relative {
+            value,
+            target: -2.0,
+        };
+        assert_eq!(c.holds(&rel(0.0199)), Some(true));
+        assert_eq!(c.holds(&rel(0.02)), Some(false));
+        assert_eq!(c.holds(&rel(f64::NAN)), Some(false));
+        assert_eq!(c.holds(&Observation::Value(0.0099)), Some(true));
+        assert_eq!(c.holds(&Observation::Met(true)), None);
+        let c = below(Shown::Exponent, "numerator exact to", "");
+        assert_eq!(c.describe(), "numerator exact to 1e-2");
+        let c = below(Shown::Plain, "gap below", " N");
+        assert_eq!(c.describe(), "gap below 0.01 N");
+        let c = below(Shown::InWords, "small", "");
+        assert_eq!(c.describe(), "small");
+        let at = |relation, v| {
+            Criterion::Compare {
+                subject: "",
+                relation,
+                bound: 0.8,
+                shown: Shown::Plain,
+                tail: "",
+            }
+            .holds(&Observation::Value(v))
+        };
+        assert_eq!(at(Relation::AtLeast, 0.8), Some(true));
+        assert_eq!(at(Relation::Above, 0.8), Some(false));
+        assert_eq!(at(Relation::AtMost, 0.8), Some(true));
+        assert_eq!(at(Relation::Below, 0.8), Some(false));
+        assert_eq!(at(Relation::AtLeast, f64::NAN), Some(false));
+    }
+
+    // --- afc section ---
+    #[test]
+    fn ranges_judgements_and_compounds_decide_on_their_observations() {
+        let c = Criterion::Between {
+            low: 1.6,
+            high: 2.6,
+            subject: "each halving divides the gap by",
+            tail: "",
+        };
+        assert_eq!(c.describe(), "each halving divides the gap by 1.6–2.6");
+        assert_eq!(c.holds(&Observation::Value(1.6)), Some(true));
+        assert_eq!(c.holds(&Observation::Value(2.6)), Some(false));
+        let c = Criterion::Spans {
+            low: 3.0,
+            high: 33.0,
+            tolerance: 1e-6,
+            unit: "rad/s",
+        };
+        assert_eq!(c.describe(), "spans [3, 33] rad/s");
+        assert_eq!(c.holds(&Observation::Values(vec![3.0, 33.0])), Some(true));
+        assert_eq!(c.holds(&Observation::Values(vec![3.0, 32.99])), Some(false));
+        assert_eq!(c.holds(&Observation::Values(vec![3.0])), Some(false));
+        let c = Criterion::Qualitative {
+            rule: "the loop diverges",
+        };
+        assert_eq!(c.describe(), "the loop diverges");
+        assert_eq!(c.holds(&Observation::Met(true)), Some(true));
+        assert_eq!(c.holds(&Observation::Met(false)), Some(false));
+        assert_eq!(c.holds(&Observation::Value(1.0)), None);
+        let below_5 = Criterion::Compare {
+            subject: "both below",
+            relation: Relation::Below,
+            bound: 0.05,
+            shown: Shown::Percent,
+            tail: " of open loop",
+        };
+        let c = Criterion::EachOf {
+            count: 2,
+            each: Box::new(below_5.clone()),
+        };
+        assert_eq!(c.describe(), "both below 5 % of open loop");
+        assert_eq!(c.holds(&Observation::Values(vec![0.01, 0.04])), Some(true));
+        assert_eq!(
+            c.holds(&Observation::Values(vec![0.01, f64::INFINITY])),
+            Some(false)
+        );
+        assert_eq!(c.holds(&Observation::Values(vec![0.01])), Some(false));
+        let c = Criterion::AllOf {
+            parts: vec![
+                below_5,
+                Criterion::Qualitative {
+                    rule: "sample for sample",
+                },
+            ],
+            joiner: ", ",
+        };
+        assert_eq!(
+            c.describe(),
+            "both below 5 % of open loop, sample for sample"
+        );
+        let each = |v, seen| Observation::Each(vec![Observation::Value(v), Observation::Met(seen)]);
+        assert_eq!(c.holds(&each(0.01, true)), Some(true));
+        assert_eq!(c.holds(&each(0.01, false)), Some(false));
+        assert_eq!(c.holds(&each(0.06, true)), Some(false));
+        assert_eq!(
+            c.holds(&Observation::Each(vec![Observation::Value(0.01)])),
+            None
+        );
+        assert_eq!(c.holds(&Observation::Values(vec![0.01])), None);
     }
 }
