@@ -1,14 +1,20 @@
 //! Guo & Bodson, augmented-error AFC: Section V (Figs. 9–14), Lemma 1 and Theorem 1.
+//!
+//! The section's claims are declared once, as data, in [`claims`]. Five groups measure
+//! them, each on its own scenario and in parallel (the longest reruns the 20 µs
+//! continuous-time references): each returns one [`Measurement`] per claim of the group,
+//! in the declared order, and draws its figures; [`section`] judges every claim with
+//! [`ClaimSpec::judge`], so a claim whose scenario is missing keeps its declared text.
 
-use super::Collector as Out;
-use super::{Claim, Measured, Results, ScenarioResult, Section, Verdict, unmeasured};
+use crate::claim::{ClaimSpec, Criterion, Measurement, Observation, Relation, Shown};
+use crate::{Figure, Measured, Results, ScenarioResult, Section, draw_figure};
 use eccentric_sim::afc_theory::ContinuousAfc;
 use eccentric_sim::controller::{AfcForm, AfcSpec, Discretization};
 use eccentric_sim::disturbance::{Disturbance, FrequencyProfile};
 use eccentric_sim::lti::{Polynomial, TransferFunction};
 use eccentric_sim::metrics::rms;
 use eccentric_sim::ode::Integrator;
-use eccentric_sim::plant::{LtiPlant, Mass};
+use eccentric_sim::plant::{LtiPlant, Mass, TwoMassSpringDamper};
 use eccentric_sim::plot::{PanelPlot, Series};
 use eccentric_sim::scenario::{ControllerKind, LtiModel, PlantSpec, Run, Scenario};
 use eccentric_sim::simulate::{Simulated, Simulation, simulate};
@@ -20,7 +26,9 @@ const FIG12: &str = "afc-fig12";
 const FIG14: &str = "afc-fig14";
 /// The scenarios this section reads.
 pub(super) const SCENARIOS: &[&str] = &[FIG11, FIG12, FIG14];
-const PAPER: &str = "X. Guo and M. Bodson, “Adaptive cancellation of a sinusoidal disturbance with rapidly varying frequency using an augmented error algorithm”";
+const PAPER: &str = "X. Guo and M. Bodson, “Adaptive cancellation of a sinusoidal \
+                     disturbance with rapidly varying frequency using an augmented error \
+                     algorithm”";
 
 /// Step of the continuous-time reference integrations (s): `g |w_F|² h ≤ 0.3` at the
 /// first resonance, well inside RK4's stability region.
@@ -30,6 +38,25 @@ const CONTINUOUS_STEP: f64 = 2e-5;
 const SIGMAS: [f64; 16] = [
     1000.0, 500.0, 300.0, 200.0, 150.0, 100.0, 70.0, 50.0, 30.0, 20.0, 15.0, 10.0, 5.0, 3.0, 2.0,
     1.0,
+];
+
+/// "Good performance" in Fig. 12 (%): a late RMS below this fraction of the open loop's.
+/// The claims' criteria, the sweep's "good down to" and the figure's line all read it.
+const GOOD_PERCENT: f64 = 5.0;
+/// [`GOOD_PERCENT`] as a fraction (`5 / 100` rounds to the same double as `0.05`).
+const GOOD: f64 = GOOD_PERCENT / 100.0;
+
+/// The sample times at which the residual is compared with the hold's prediction (s).
+const HOLD_SAMPLE_TIMES: [f64; 2] = [1e-3, 5e-4];
+/// The sample times at which the sampled loop is compared with the continuous one (s).
+const CONVERGENCE_SAMPLE_TIMES: [f64; 3] = [2e-3, 1e-3, 5e-4];
+
+/// The section's notes: static text, one Markdown file each.
+const NOTES: [&str; 4] = [
+    include_str!("../notes/afc/01-frequency-profile.md"),
+    include_str!("../notes/afc/02-disturbance-sign.md"),
+    include_str!("../notes/afc/03-sampling.md"),
+    include_str!("../notes/afc/04-pseudo-gradient.md"),
 ];
 
 fn pct(x: f64) -> String {
@@ -196,120 +223,382 @@ fn column(trace: &TimeResponse, name: &str) -> Vec<f64> {
     trace.column(name).map(<[f64]>::to_vec).unwrap_or_default()
 }
 
+/// What one group of claims drew while measuring: its figures, and the notes that say
+/// why a figure could not be drawn.
+struct Part<'r> {
+    results: &'r Results,
+    figures: Vec<Figure>,
+    notes: Vec<String>,
+}
+
+impl Part<'_> {
+    /// Draws `panels` into `file` in the report folder and links it, or notes why not.
+    fn figure(
+        &mut self,
+        file: &str,
+        title: &str,
+        caption: &str,
+        panels: &[PanelPlot],
+        columns: usize,
+    ) {
+        match draw_figure(self.results, file, title, caption, panels, columns) {
+            Ok(f) => self.figures.push(f),
+            Err(note) => self.notes.push(note),
+        }
+    }
+}
+
+/// Every claim of a group not measured, for the same reason.
+fn unmeasured<const N: usize>(why: &str) -> [Measured<Measurement>; N] {
+    std::array::from_fn(|_| Err(why.to_owned()))
+}
+
+fn missing(scenario: &str) -> String {
+    format!("scenario `{scenario}` was not found under scenarios/")
+}
+
 pub(super) fn section(results: &Results) -> Section {
     let present: Vec<&str> = SCENARIOS
         .iter()
         .copied()
         .filter(|n| results.get(n).is_some())
         .collect();
-    let mut out = Out {
-        results,
-        claims: Vec::new(),
-        figures: Vec::new(),
-        notes: vec![
-            "Not printed in the paper, chosen here (docs/errata.md#afc-3): the frequency profile \
-             ω_d(t) = 18 − 15 cos(2πt / 5 s), sweeping 3 → 33 → 3 rad/s every 5 s, and the \
-             disturbance force d(t) = cos(α_d(t) − 1) on the second mass, α_d = ∫ω_d dt in \
-             closed form. The late window is [20, 30] s: two sweep periods."
-                .into(),
-            "Sign: the paper writes y = P(s)[u − d]; the plant here adds the disturbance \
-             force to the command force (y = P(s)[u + d]), as every plant of this crate does, \
-             so the paper's d is minus the `disturbance` column and θ converges to \
-             θ* = −(Λ cos Φ, −Λ sin Φ) = (−0.540, −0.841), the command u = −d."
-                .into(),
-            "Sampling (h = 1 ms, 190 samples per period at 33 rad/s; ω h ≤ 0.033 and the \
-             fastest plant mode |p| h = 0.016): the output is read before the new command is \
-             applied, so P(s), whose relative degree is 0 (y is an acceleration), shows the \
-             command held over the last interval and no algebraic loop arises. P̂[u] uses the \
-             exact zero-order-hold model of P̂ read before the update; w_F = P̂[w] its \
-             first-order-hold model (the regressor is smooth, not held); the held command is \
-             evaluated at the mid-interval phase α_d + ω_d h/2; θ advances by the exact \
-             solution of dθ/dt = −g w_F e over the interval with w_F and e frozen, which keeps \
-             Lemma 1 true in discrete time at any g h (see `eccentric::afc`)."
-                .into(),
-            "The pseudo-gradient of [4] is not printed: it is implemented as the plain \
-             filtered-regressor gradient dθ/dt = −g w_F y (docs/errata.md#afc-4), discretised exactly \
-             like the augmented error law."
-                .into(),
-        ],
-    };
-    // The groups of claims are independent (each reruns its own loops, the longest the
-    // 20 µs continuous-time references): measured in parallel, gathered in this order.
-    type Group<'r> = Box<dyn Fn(&mut Out<'r>) + Send + Sync + 'r>;
     let (fig11, fig12, fig14) = (results.get(FIG11), results.get(FIG12), results.get(FIG14));
+    // The two-mass model names its masses, springs and dampers in eq. (18)'s statement.
+    let two_mass =
+        fig11
+            .and_then(|res| lti(&res.scenario).ok())
+            .and_then(|(_, model)| match model {
+                LtiModel::TwoMass(m) => Some(m),
+                _ => None,
+            });
+    let specs = claims(two_mass);
+    // The groups of claims are independent (each reruns its own loops, the longest the
+    // 20 µs continuous-time references): measured in parallel, gathered in this order,
+    // which is the order of `claims`.
+    type Group<'r> = Box<dyn Fn(&mut Part<'r>) -> Vec<Measured<Measurement>> + Send + Sync + 'r>;
     let groups: Vec<Group<'_>> = vec![
-        Box::new(move |out| {
-            match fig11 {
-            Some(res) => plant_claims(out, res),
-            None => out.claims.push(unmeasured(
-                "Sec. V, Figs. 10–11",
-                "the gradient algorithm goes unstable; the augmented error drives the output to zero",
-                "unstable / y → 0",
-                format!("scenario `{FIG11}` was not found under scenarios/"),
-            )),
-        }
+        Box::new(move |part| match fig11 {
+            Some(res) => plant_claims(part, res).into(),
+            None => unmeasured::<3>(&missing(FIG11)).into(),
         }),
-        Box::new(move |out| {
-            if let Some(res) = fig11 {
-                fig11_claims(out, res);
-            }
+        Box::new(move |part| match fig11 {
+            Some(res) => fig11_claims(part, res).into(),
+            None => unmeasured::<3>(&missing(FIG11)).into(),
         }),
-        Box::new(move |out| {
-            if let Some(res) = fig11 {
-                theory_claims(out, res);
-            }
+        Box::new(move |part| match fig11 {
+            Some(res) => theory_claims(part, res).into(),
+            None => unmeasured::<3>(&missing(FIG11)).into(),
         }),
-        Box::new(move |out| match fig12 {
-            Some(res) => fig12_claims(out, res, fig11),
-            None => out.claims.push(unmeasured(
-                "Sec. V, Fig. 12",
-                "good performance for σ ≥ 100",
-                "σ = 1000, 100 good",
-                format!("scenario `{FIG12}` was not found under scenarios/"),
-            )),
+        Box::new(move |part| match fig12 {
+            Some(res) => fig12_claims(part, res, fig11).into(),
+            None => unmeasured::<2>(&missing(FIG12)).into(),
         }),
-        Box::new(move |out| match fig14 {
-            Some(res) => fig14_claims(out, res),
-            None => out.claims.push(unmeasured(
-                "Sec. V, Figs. 13–14",
-                "control on the first mass: the output is greatly suppressed",
-                "greatly suppressed",
-                format!("scenario `{FIG14}` was not found under scenarios/"),
-            )),
+        Box::new(move |part| match fig14 {
+            Some(res) => fig14_claims(part, res).into(),
+            None => unmeasured::<1>(&missing(FIG14)).into(),
         }),
     ];
-    let parts: Vec<Out<'_>> = groups
+    let parts: Vec<(Vec<Measured<Measurement>>, Part<'_>)> = groups
         .par_iter()
         .map(|group| {
-            let mut part = Out {
+            let mut part = Part {
                 results,
-                claims: Vec::new(),
                 figures: Vec::new(),
                 notes: Vec::new(),
             };
-            group(&mut part);
-            part
+            let measured = group(&mut part);
+            (measured, part)
         })
         .collect();
-    for part in parts {
-        out.claims.extend(part.claims);
-        out.figures.extend(part.figures);
-        out.notes.extend(part.notes);
+    let mut measured = Vec::with_capacity(specs.len());
+    let mut figures = Vec::new();
+    let mut notes: Vec<String> = NOTES.iter().map(|n| n.trim_end().to_owned()).collect();
+    for (m, part) in parts {
+        measured.extend(m);
+        figures.extend(part.figures);
+        notes.extend(part.notes);
     }
+    // Each group returns as many measurements as it has claims (its array type), so the
+    // two lists are the same length; were they not, no declared claim would be dropped.
+    let mut measured = measured.into_iter();
+    let claims = specs
+        .iter()
+        .map(|spec| {
+            spec.judge(measured.next().unwrap_or_else(|| {
+                Err("the section measured fewer claims than it declares".into())
+            }))
+        })
+        .collect();
     Section {
-        title: "Augmented-error adaptive feedforward cancellation — Section V (Figs. 9–14), Lemma 1, Theorem 1".into(),
+        title: "Augmented-error adaptive feedforward cancellation — Section V (Figs. 9–14), \
+                Lemma 1, Theorem 1"
+            .into(),
         paper: PAPER.into(),
         scenarios: present.into_iter().map(str::to_owned).collect(),
-        claims: out.claims,
-        figures: out.figures,
-        notes: out.notes,
+        claims,
+        figures,
+        notes,
     }
 }
 
-/// Eq. (18), the disturbance profile (Fig. 9) and the open loop (Fig. 10).
-fn plant_claims(out: &mut Out<'_>, res: &ScenarioResult) {
+/// A late RMS below `fraction` of the open loop's, the bound printed as a percentage.
+fn late_rms_below(fraction: f64) -> Criterion {
+    Criterion::Compare {
+        subject: "late RMS below",
+        relation: Relation::Below,
+        bound: fraction,
+        shown: Shown::Percent,
+        tail: " of open loop",
+    }
+}
+
+/// The section's claims, declared once, in the order the groups measure them; `plant`
+/// (Fig. 11's two-mass model) names its parameters in eq. (18)'s statement where known.
+fn claims(plant: Option<&TwoMassSpringDamper>) -> [ClaimSpec; 12] {
+    [
+        // Eq. (18), the disturbance profile (Fig. 9) and the open loop (Fig. 10).
+        ClaimSpec {
+            source: "Sec. V, eq. (18)".into(),
+            statement: plant.map_or(
+                "the two-mass system has the transfer function (18)".into(),
+                |m| {
+                    format!(
+                        "the two-mass-spring-damper with m1 = {}, m2 = {}, k1 = {}, k2 = {}, \
+                         c1 = {}, c2 = {}, output the second mass's acceleration, control on \
+                         the second mass, has the transfer function (18)",
+                        m.m1, m.m2, m.k1, m.k2, m.c1, m.c2
+                    )
+                    .into()
+                },
+            ),
+            paper: "P(s) = s²(s² + 2s + 200) / ((s² + 0.382s + 38.2)(s² + 2.618s + 261.8))".into(),
+            criterion: Criterion::AllOf {
+                parts: vec![
+                    Criterion::Compare {
+                        subject: "numerator exact to",
+                        relation: Relation::Below,
+                        bound: 1e-9,
+                        shown: Shown::Exponent,
+                        tail: "",
+                    },
+                    Criterion::Compare {
+                        subject: "denominator within",
+                        relation: Relation::Below,
+                        bound: 1e-4,
+                        shown: Shown::Percent,
+                        tail: " of the printed, rounded factors",
+                    },
+                ],
+                joiner: "; ",
+            },
+        },
+        ClaimSpec {
+            source: "Sec. V, Fig. 9".into(),
+            statement: "the disturbance frequency changes quickly between 3 and 33 rad/s".into(),
+            paper: "ω_d(t) between 3 and 33 rad/s (profile not printed)".into(),
+            criterion: Criterion::Spans {
+                low: 3.0,
+                high: 33.0,
+                tolerance: 1e-6,
+                unit: "rad/s",
+            },
+        },
+        ClaimSpec {
+            source: "Sec. V, Fig. 10".into(),
+            statement: "the open-loop output (no compensation) is the disturbance filtered by \
+                        the stable plant"
+                .into(),
+            paper: "Fig. 10: a bounded output of amplitude about 3".into(),
+            // The run's completing is checked where it is measured: a run that stopped
+            // leaves the claim not measured.
+            criterion: Criterion::Compare {
+                subject: "all poles in the open left half-plane and the run completes",
+                relation: Relation::Below,
+                bound: 0.0,
+                shown: Shown::InWords,
+                tail: "",
+            },
+        },
+        // Fig. 11.
+        ClaimSpec {
+            source: "Sec. V, Fig. 11 (top)".into(),
+            statement: "with all initial conditions zero and g = 100, the pseudo-gradient \
+                        algorithm makes the system unstable (P is not SPR)"
+                .into(),
+            paper: "unstable, although the open-loop system is stable".into(),
+            criterion: Criterion::AllOf {
+                parts: vec![
+                    Criterion::Qualitative {
+                        rule: "both the sampled and the continuous-time loops diverge",
+                    },
+                    Criterion::Compare {
+                        subject: "with a positive fitted growth rate",
+                        relation: Relation::Above,
+                        bound: 0.0,
+                        shown: Shown::InWords,
+                        tail: "",
+                    },
+                ],
+                joiner: ", ",
+            },
+        },
+        ClaimSpec {
+            source: "Sec. V, Fig. 11 (bottom)".into(),
+            statement: "with all initial conditions zero and g = 100, the augmented error \
+                        algorithm drives the output to zero"
+                .into(),
+            paper: "y → 0".into(),
+            criterion: late_rms_below(0.01),
+        },
+        ClaimSpec {
+            source: "implementation check".into(),
+            statement: "what the augmented error leaves at the samples is the zero-order \
+                        hold: P has feedthrough, so y(t_k) shows the command of the last \
+                        interval, centred half a sample earlier"
+                .into(),
+            paper: "(continuous time: y → 0)".into(),
+            criterion: Criterion::EachOf {
+                count: HOLD_SAMPLE_TIMES.len(),
+                each: Box::new(Criterion::Compare {
+                    subject: "measured residual within",
+                    relation: Relation::Below,
+                    bound: 0.25,
+                    shown: Shown::Percent,
+                    tail: " of the hold's, and halving with h",
+                }),
+            },
+        },
+        // Lemma 1, the sampling, Theorem 1, on Fig. 11's loop.
+        ClaimSpec {
+            source: "Sec. II, Lemma 1 and eq. (10)".into(),
+            statement: "with P̂ = P, the parameter error φ = θ − θ* obeys dφ/dt = −g w_F \
+                        w_Fᵀ φ: ‖φ(t)‖ ≤ ‖φ(0)‖, and φ → 0 exponentially when w_F is \
+                        persistently exciting"
+                .into(),
+            paper: "‖φ(t)‖ ≤ ‖φ(0)‖; exponential convergence under PE".into(),
+            criterion: Criterion::AllOf {
+                parts: vec![
+                    Criterion::Compare {
+                        subject: "no increase beyond",
+                        relation: Relation::AtMost,
+                        bound: 1e-9,
+                        shown: Shown::Exponent,
+                        tail: " ‖φ(0)‖,",
+                    },
+                    Criterion::Compare {
+                        subject: "a negative slope",
+                        relation: Relation::Below,
+                        bound: 0.0,
+                        shown: Shown::InWords,
+                        tail: "",
+                    },
+                    Criterion::Compare {
+                        subject: "with R² ≥",
+                        relation: Relation::AtLeast,
+                        bound: 0.8,
+                        shown: Shown::Plain,
+                        tail: "",
+                    },
+                ],
+                joiner: " ",
+            },
+        },
+        ClaimSpec {
+            source: "implementation check".into(),
+            statement: "the sampled augmented-error loop converges to the paper's \
+                        continuous-time loop as the sample time shrinks"
+                .into(),
+            paper: "the paper's algorithm is continuous-time".into(),
+            criterion: Criterion::EachOf {
+                count: CONVERGENCE_SAMPLE_TIMES.len() - 1,
+                each: Box::new(Criterion::Between {
+                    low: 1.6,
+                    high: 2.6,
+                    subject: "first order (the θ step is explicit): each halving of h \
+                              divides the gap by",
+                    tail: "",
+                }),
+            },
+        },
+        ClaimSpec {
+            source: "Sec. IV, Theorem 1, eqs. (16)–(17)".into(),
+            statement: "the AFC with augmented error is equivalent to the LTV compensator \
+                        dx_c/dt = (A_d − g B Bᵀ) x_c − g B (y − P̂[u]), u = [0 1] x_c, \
+                        B = R w_F, which contains the internal model A_d"
+                .into(),
+            paper: "equivalent (x_c = R θ)".into(),
+            criterion: Criterion::AllOf {
+                parts: vec![
+                    Criterion::Compare {
+                        subject: "equal to rounding: below",
+                        relation: Relation::AtMost,
+                        bound: 1e-9,
+                        shown: Shown::Exponent,
+                        tail: " of max |u|",
+                    },
+                    Criterion::Qualitative {
+                        rule: "sample for sample",
+                    },
+                ],
+                joiner: ", ",
+            },
+        },
+        // Fig. 12.
+        ClaimSpec {
+            source: "Sec. V, Fig. 12".into(),
+            statement: "with P̂ = σ/(s + σ) · P, good performance is obtained for σ ≥ 100 \
+                        (σ = 1000 and σ = 100)"
+                .into(),
+            paper: "good performance for σ = 1000 and 100".into(),
+            criterion: Criterion::EachOf {
+                count: 2,
+                each: Box::new(Criterion::Compare {
+                    subject: "both below",
+                    relation: Relation::Below,
+                    bound: GOOD,
+                    shown: Shown::Percent,
+                    tail: " of open loop",
+                }),
+            },
+        },
+        ClaimSpec {
+            source: "Sec. V, Fig. 12".into(),
+            statement: "for smaller σ (σ = 10, σ = 1) the performance is not good: where \
+                        does it break down?"
+                .into(),
+            paper: "good performance only if σ is large enough (σ ≥ 100)".into(),
+            criterion: Criterion::EachOf {
+                count: 2,
+                each: Box::new(Criterion::Compare {
+                    subject: "σ = 10 and σ = 1 are not good (above",
+                    relation: Relation::AtLeast,
+                    bound: GOOD,
+                    shown: Shown::Percent,
+                    tail: " of open loop, or unstable)",
+                }),
+            },
+        },
+        // Figs. 13–14.
+        ClaimSpec {
+            source: "Sec. V, Figs. 13–14".into(),
+            statement: "with the control on the first mass and the approximate inverse \
+                        1000/(s + 1000) · P2⁻¹(s) in front of the plant, the augmented error \
+                        algorithm (P̂ = P) greatly suppresses the output"
+                .into(),
+            paper: "the plant output is greatly suppressed compared with the open loop \
+                    (Fig. 10)"
+                .into(),
+            criterion: late_rms_below(0.05),
+        },
+    ]
+}
+
+/// Eq. (18), the disturbance profile (Fig. 9) and the open loop (Fig. 10): the first
+/// three of [`claims`].
+fn plant_claims(out: &mut Part<'_>, res: &ScenarioResult) -> [Measured<Measurement>; 3] {
     let s = &res.scenario;
-    let eq18 = (|| -> Measured<Claim> {
+    let eq18 = (|| -> Measured<Measurement> {
         let (plant, model) = lti(s)?;
         let LtiModel::TwoMass(m) = model else {
             return Err("the plant is not the two-mass-spring-damper".into());
@@ -351,34 +640,24 @@ fn plant_claims(out: &mut Out<'_>, res: &ScenarioResult) {
             .iter()
             .map(|(a, b)| format!("(s² + {a:.5} s + {b:.4})"))
             .collect();
-        Ok(Claim {
-            source: "Sec. V, eq. (18)".into(),
-            statement: format!(
-                "the two-mass-spring-damper with m1 = {}, m2 = {}, k1 = {}, k2 = {}, c1 = {}, c2 = {}, output the second mass's acceleration, control on the second mass, has the transfer function (18)",
-                m.m1, m.m2, m.k1, m.k2, m.c1, m.c2
-            ),
-            paper: "P(s) = s²(s² + 2s + 200) / ((s² + 0.382s + 38.2)(s² + 2.618s + 261.8))".into(),
+        Ok(Measurement {
+            observation: Observation::Each(vec![
+                Observation::Value(num_gap),
+                Observation::Value(den_gap),
+            ]),
             ours: format!(
-                "built from the masses, springs and dampers: P(s) = ({}) / ({}) = s²(s² + 2s + 200) / {}; largest gap to the printed numerator {num_gap:.1e}, to the printed factors' product {:.3} % (their rounding)",
+                "built from the masses, springs and dampers: P(s) = ({}) / ({}) = s²(s² + 2s + \
+                 200) / {}; largest gap to the printed numerator {num_gap:.1e}, to the printed \
+                 factors' product {:.3} % (their rounding)",
                 p.num(),
                 p.den(),
                 factors.join(""),
                 100.0 * den_gap
             ),
-            criterion:
-                "numerator exact to 1e-9; denominator within 0.01 % of the printed, rounded factors"
-                    .into(),
-            verdict: Verdict::from(num_gap < 1e-9 && den_gap < 1e-4),
         })
     })();
-    out.push(
-        eq18,
-        "Sec. V, eq. (18)",
-        "the two-mass system has the transfer function (18)",
-        "eq. (18)",
-    );
 
-    let fig9 = (|| -> Measured<Claim> {
+    let fig9 = (|| -> Measured<Measurement> {
         let (plant, _) = lti(s)?;
         let p = profile(plant)?;
         let (lo, hi) = p.range(s.simulation.duration);
@@ -387,25 +666,17 @@ fn plant_claims(out: &mut Out<'_>, res: &ScenarioResult) {
         let max_rate = (0..n)
             .map(|k| ((p.frequency((k + 1) as f64 * dt) - p.frequency(k as f64 * dt)) / dt).abs())
             .fold(0.0, f64::max);
-        Ok(Claim {
-            source: "Sec. V, Fig. 9".into(),
-            statement: "the disturbance frequency changes quickly between 3 and 33 rad/s".into(),
-            paper: "ω_d(t) between 3 and 33 rad/s (profile not printed)".into(),
+        Ok(Measurement {
+            observation: Observation::Values(vec![lo, hi]),
             ours: format!(
-                "ω_d(t) = 18 − 15 cos(2πt/5 s): range [{lo:.3}, {hi:.3}] rad/s over the run, |dω_d/dt| up to {max_rate:.1} rad/s²; at the low end the frequency doubles within 0.4 of its own period"
+                "ω_d(t) = 18 − 15 cos(2πt/5 s): range [{lo:.3}, {hi:.3}] rad/s over the run, \
+                 |dω_d/dt| up to {max_rate:.1} rad/s²; at the low end the frequency doubles \
+                 within 0.4 of its own period"
             ),
-            criterion: "spans [3, 33] rad/s".into(),
-            verdict: Verdict::from((lo - 3.0).abs() < 1e-6 && (hi - 33.0).abs() < 1e-6),
         })
     })();
-    out.push(
-        fig9,
-        "Sec. V, Fig. 9",
-        "the disturbance frequency sweeps between 3 and 33 rad/s",
-        "3–33 rad/s",
-    );
 
-    let fig10 = (|| -> Measured<Claim> {
+    let fig10 = (|| -> Measured<Measurement> {
         let (plant, _) = lti(s)?;
         let trace = completed(res, "open_loop")?;
         let poles = plant.system().poles().map_err(|e| e.to_string())?;
@@ -415,19 +686,15 @@ fn plant_claims(out: &mut Out<'_>, res: &ScenarioResult) {
         let peak = trace
             .column("y")
             .map_or(0.0, |y| y.iter().fold(0.0, |m: f64, v| m.max(v.abs())));
-        Ok(Claim {
-            source: "Sec. V, Fig. 10".into(),
-            statement: "the open-loop output (no compensation) is the disturbance filtered by the stable plant".into(),
-            paper: "Fig. 10: a bounded output of amplitude about 3".into(),
+        Ok(Measurement {
+            observation: Observation::Value(slowest),
             ours: format!(
-                "poles' largest real part {slowest:.3} 1/s (stable); RMS y over [{:.0}, {:.0}] s = {r:.4}, peak |y| = {peak:.3}",
+                "poles' largest real part {slowest:.3} 1/s (stable); RMS y over [{:.0}, {:.0}] \
+                 s = {r:.4}, peak |y| = {peak:.3}",
                 w.0, w.1
             ),
-            criterion: "all poles in the open left half-plane and the run completes".into(),
-            verdict: Verdict::from(slowest < 0.0),
         })
     })();
-    out.push(fig10, "Sec. V, Fig. 10", "open-loop output", "bounded");
 
     // Figs. 9 and 10.
     if let (Ok((plant, _)), Ok(trace)) = (lti(s), completed(res, "open_loop"))
@@ -459,8 +726,16 @@ fn plant_claims(out: &mut Out<'_>, res: &ScenarioResult) {
                 vec![series("y, u = 0", t, column(trace, "y"))],
             ),
         ];
-        out.figure("afc-fig9-10.png", "AFC, Figs. 9–10: disturbance, its frequency, open-loop output", "Figs. 9–10 reproduced: the disturbance and its frequency profile (our choice, not printed), and the open-loop acceleration of the second mass", &panels, 3);
+        out.figure(
+            "afc-fig9-10.png",
+            "AFC, Figs. 9–10: disturbance, its frequency, open-loop output",
+            "Figs. 9–10 reproduced: the disturbance and its frequency profile (our choice, not \
+             printed), and the open-loop acceleration of the second mass",
+            &panels,
+            3,
+        );
     }
+    [eq18, fig9, fig10]
 }
 
 /// Growth of a diverging run: (rate 1/s, R², start of the fit, end) of ln max|y| per
@@ -477,60 +752,64 @@ fn growth(trace: &TimeResponse, reference: f64) -> Option<(f64, f64, f64, f64)> 
     Some((a, r2, x[0], *x.last()?))
 }
 
-fn fig11_claims(out: &mut Out<'_>, res: &ScenarioResult) {
+/// Fig. 11: the gradient's instability, the augmented error's cancellation and what
+/// the sampling leaves of it.
+fn fig11_claims(out: &mut Part<'_>, res: &ScenarioResult) -> [Measured<Measurement>; 3] {
     let s = &res.scenario;
     let w = late_window(s);
     let open = completed(res, "open_loop").and_then(|t| late_rms(t, w).map(|r| (t, r)));
 
     // The gradient goes unstable.
-    let grad = (|| -> Measured<Claim> {
+    let grad = (|| -> Measured<Measurement> {
         let (ol_trace, _) = open.clone()?;
         let ol_peak = ol_trace
             .column("y")
             .map_or(0.0, |y| y.iter().fold(0.0, |m: f64, v| m.max(v.abs())));
         let r = run(res, "gradient")?;
         let Some(stop) = &r.result.stop else {
+            // The sampled loop did not diverge: the claim fails whatever the continuous
+            // loop does, and there is no growth to fit.
             let late = late_rms(&r.result.trace, w)?;
-            return Ok(Claim {
-                source: "Sec. V, Fig. 11 (top)".into(),
-                statement: "with all initial conditions zero and g = 100, the pseudo-gradient algorithm makes the system unstable".into(),
-                paper: "unstable".into(),
+            return Ok(Measurement {
+                observation: Observation::Each(vec![
+                    Observation::Met(false),
+                    Observation::Value(f64::NAN),
+                ]),
                 ours: format!("the run completed; late RMS y = {late:.3e}"),
-                criterion: "the sampled run diverges (|u| or a state above the threshold) and so does the continuous-time loop".into(),
-                verdict: Verdict::Fails,
             });
         };
         let (rate, r2, a, b) = growth(&r.result.trace, ol_peak).ok_or("no growth phase found")?;
         // The continuous-time loop, to show the instability is the algorithm's.
         let cont_stop = continuous_divergence(s, "gradient")?;
-        Ok(Claim {
-            source: "Sec. V, Fig. 11 (top)".into(),
-            statement: "with all initial conditions zero and g = 100, the pseudo-gradient algorithm makes the system unstable (P is not SPR)".into(),
-            paper: "unstable, although the open-loop system is stable".into(),
+        Ok(Measurement {
+            // The sampled loop diverged (it stopped); whether both did is the continuous
+            // loop's answer.
+            observation: Observation::Each(vec![
+                Observation::Met(cont_stop.is_some()),
+                Observation::Value(rate),
+            ]),
             ours: format!(
-                "sampled loop: {} at t = {:.2} s; max|y| per 0.1 s grows as e^(λt), λ = {rate:.1} 1/s (doubling every {:.0} ms; fit over [{a:.2}, {b:.2}] s, R² = {r2:.2}; the growth comes in bursts as ω_d sweeps); continuous-time loop (RK4, {} µs): {}",
+                "sampled loop: {} at t = {:.2} s; max|y| per 0.1 s grows as e^(λt), λ = \
+                 {rate:.1} 1/s (doubling every {:.0} ms; fit over [{a:.2}, {b:.2}] s, R² = \
+                 {r2:.2}; the growth comes in bursts as ω_d sweeps); continuous-time loop \
+                 (RK4, {} µs): {}",
                 stop.reason,
                 stop.t,
                 1e3 * std::f64::consts::LN_2 / rate,
                 CONTINUOUS_STEP * 1e6,
                 match cont_stop {
-                    Some(t) => format!("diverges too (a state above {:.0e} at t = {t:.2} s)", s.simulation.divergence_threshold),
+                    Some(t) => format!(
+                        "diverges too (a state above {:.0e} at t = {t:.2} s)",
+                        s.simulation.divergence_threshold
+                    ),
                     None => "stays bounded".into(),
                 }
             ),
-            criterion: "both the sampled and the continuous-time loops diverge, with a positive fitted growth rate".into(),
-            verdict: Verdict::from(rate > 0.0 && cont_stop.is_some()),
         })
     })();
-    out.push(
-        grad,
-        "Sec. V, Fig. 11 (top)",
-        "the pseudo-gradient algorithm goes unstable",
-        "unstable",
-    );
 
     // The augmented error drives the output to zero.
-    let ae = (|| -> Measured<Claim> {
+    let ae = (|| -> Measured<Measurement> {
         let (_, ol) = open.clone()?;
         let trace = completed(res, "augmented_error")?;
         let r = late_rms(trace, w)?;
@@ -543,30 +822,24 @@ fn fig11_claims(out: &mut Out<'_>, res: &ScenarioResult) {
         let th = [column(trace, "theta_c"), column(trace, "theta_s")];
         let k = th[0].len().saturating_sub(1);
         let gap = (th[0][k] - ts[0]).hypot(th[1][k] - ts[1]);
-        Ok(Claim {
-            source: "Sec. V, Fig. 11 (bottom)".into(),
-            statement: "with all initial conditions zero and g = 100, the augmented error algorithm drives the output to zero".into(),
-            paper: "y → 0".into(),
+        Ok(Measurement {
+            observation: Observation::Relative {
+                value: r,
+                target: ol,
+            },
             ours: format!(
-                "late RMS y = {r:.2e} = {} of open loop ({ol:.3}); θ({:.0} s) = ({:.4}, {:.4}), ‖θ − θ*‖ = {gap:.1e}",
+                "late RMS y = {r:.2e} = {} of open loop ({ol:.3}); θ({:.0} s) = ({:.4}, \
+                 {:.4}), ‖θ − θ*‖ = {gap:.1e}",
                 pct(ratio),
                 s.simulation.duration,
                 th[0][k],
                 th[1][k]
             ),
-            criterion: "late RMS below 1 % of open loop".into(),
-            verdict: Verdict::from(ratio < 0.01),
         })
     })();
-    out.push(
-        ae,
-        "Sec. V, Fig. 11 (bottom)",
-        "the augmented error algorithm drives the output to zero",
-        "y → 0",
-    );
 
     // What is left: the hold, and what the discretisation choices buy.
-    let floor = (|| -> Measured<Claim> {
+    let floor = (|| -> Measured<Measurement> {
         let (_, ol) = open.clone()?;
         let spec0 = spec(s, "augmented_error")?;
         let (plant, _) = lti(s)?;
@@ -577,8 +850,8 @@ fn fig11_claims(out: &mut Out<'_>, res: &ScenarioResult) {
             .ok_or("the disturbance is not a single fundamental")?;
         let d_u = plant.system().d()[(0, 0)];
         let mut rows = Vec::new();
-        let mut ok = true;
-        for h in [1e-3, 5e-4] {
+        let mut deviations = Vec::new();
+        for h in HOLD_SAMPLE_TIMES {
             let sim = resampled(s, h, s.simulation.duration);
             let mut sp = spec0.clone();
             sp.sample_time = h;
@@ -600,7 +873,7 @@ fn fig11_claims(out: &mut Out<'_>, res: &ScenarioResult) {
                 .sum::<f64>()
                 / n as f64;
             let predicted = ms.sqrt();
-            ok &= (got / predicted - 1.0).abs() < 0.25;
+            deviations.push((got / predicted - 1.0).abs());
             rows.push(format!(
                 "h = {} ms: {} of open loop, the hold predicts {}",
                 h * 1e3,
@@ -616,24 +889,15 @@ fn fig11_claims(out: &mut Out<'_>, res: &ScenarioResult) {
             None => pct(late_rms(&tr.trace, w)? / ol),
             Some(st) => format!("diverged at {:.2} s", st.t),
         };
-        Ok(Claim {
-            source: "implementation check".into(),
-            statement: "what the augmented error leaves at the samples is the zero-order hold: P has feedthrough, so y(t_k) shows the command of the last interval, centred half a sample earlier".into(),
-            paper: "(continuous time: y → 0)".into(),
+        Ok(Measurement {
+            observation: Observation::Values(deviations),
             ours: format!(
-                "{}; with the naive sampling (regressor filtered by the ZOH model, command at α_k without lead) the late RMS is {naive_ratio}",
+                "{}; with the naive sampling (regressor filtered by the ZOH model, command at \
+                 α_k without lead) the late RMS is {naive_ratio}",
                 rows.join("; ")
             ),
-            criterion: "measured residual within 25 % of the hold's, and halving with h".into(),
-            verdict: Verdict::from(ok),
         })
     })();
-    out.push(
-        floor,
-        "implementation check",
-        "the residual is the hold's",
-        "—",
-    );
 
     // Fig. 11 figure.
     if let (Ok((ol_trace, _)), Some(g), Ok(ae)) = (
@@ -694,25 +958,29 @@ fn fig11_claims(out: &mut Out<'_>, res: &ScenarioResult) {
                 )]
             }),
         ];
-        out.figure("afc-fig11.png", "AFC, Fig. 11: pseudo-gradient vs augmented error, g = 100", "Fig. 11 reproduced: the pseudo-gradient diverges (log envelope, with the fitted exponential), the augmented error cancels the disturbance; θ converges to θ* = (−0.540, −0.841)", &panels, 2);
+        out.figure(
+            "afc-fig11.png",
+            "AFC, Fig. 11: pseudo-gradient vs augmented error, g = 100",
+            "Fig. 11 reproduced: the pseudo-gradient diverges (log envelope, with the fitted \
+             exponential), the augmented error cancels the disturbance; θ converges to θ* = \
+             (−0.540, −0.841)",
+            &panels,
+            2,
+        );
     }
+    [grad, ae, floor]
 }
 
 /// Lemma 1, exponential convergence, Theorem 1 and the discretisation, on Fig. 11's loop.
-fn theory_claims(out: &mut Out<'_>, res: &ScenarioResult) {
+fn theory_claims(out: &mut Part<'_>, res: &ScenarioResult) -> [Measured<Measurement>; 3] {
     let s = &res.scenario;
-    let Ok(spec0) = spec(s, "augmented_error") else {
-        out.claims.push(unmeasured(
-            "Sec. II, Lemma 1",
-            "‖θ − θ*‖ never increases",
-            "‖φ(t)‖ ≤ ‖φ(0)‖",
-            "no `augmented_error` controller".into(),
-        ));
-        return;
+    let spec0 = match spec(s, "augmented_error") {
+        Ok(spec0) => spec0,
+        Err(why) => return unmeasured(&why),
     };
     let mut lemma_plot: Vec<Series> = Vec::new();
     // Lemma 1 along the continuous loop.
-    let lemma = (|| -> Measured<Claim> {
+    let lemma = (|| -> Measured<Measurement> {
         let m = continuous(s, spec0)?;
         let ts = m
             .nominal_parameters()
@@ -745,28 +1013,27 @@ fn theory_claims(out: &mut Out<'_>, res: &ScenarioResult) {
         let ln: Vec<f64> = pts_n[..upto].iter().map(|v| v.ln()).collect();
         let (rate, _, r2) = fit_line(&pts_t[..upto], &ln);
         lemma_plot.push(series("continuous loop", pts_t.clone(), pts_n.clone()));
-        Ok(Claim {
-            source: "Sec. II, Lemma 1 and eq. (10)".into(),
-            statement: "with P̂ = P, the parameter error φ = θ − θ* obeys dφ/dt = −g w_F w_Fᵀ φ: ‖φ(t)‖ ≤ ‖φ(0)‖, and φ → 0 exponentially when w_F is persistently exciting".into(),
-            paper: "‖φ(t)‖ ≤ ‖φ(0)‖; exponential convergence under PE".into(),
+        Ok(Measurement {
+            observation: Observation::Each(vec![
+                Observation::Relative {
+                    value: worst,
+                    target: first,
+                },
+                Observation::Value(rate),
+                Observation::Value(r2),
+            ]),
             ours: format!(
-                "continuous loop of Fig. 11 (RK4, {} µs): ‖φ‖ from {first:.3} to {last:.1e} at {:.0} s; largest step-to-step increase {:.1e} (relative to ‖φ(0)‖); fitted ln‖φ‖ slope −{:.2} 1/s (R² = {r2:.2}) over [0, {:.1}] s",
+                "continuous loop of Fig. 11 (RK4, {} µs): ‖φ‖ from {first:.3} to {last:.1e} at \
+                 {:.0} s; largest step-to-step increase {:.1e} (relative to ‖φ(0)‖); fitted \
+                 ln‖φ‖ slope −{:.2} 1/s (R² = {r2:.2}) over [0, {:.1}] s",
                 CONTINUOUS_STEP * 1e6,
                 s.simulation.duration,
                 worst.max(0.0) / first,
                 -rate,
                 pts_t.get(upto.saturating_sub(1)).copied().unwrap_or(0.0)
             ),
-            criterion: "no increase beyond 1e-9 ‖φ(0)‖, a negative slope with R² ≥ 0.8".into(),
-            verdict: Verdict::from(worst <= 1e-9 * first && rate < 0.0 && r2 >= 0.8),
         })
     })();
-    out.push(
-        lemma,
-        "Sec. II, Lemma 1",
-        "‖θ − θ*‖ never increases",
-        "‖φ(t)‖ ≤ ‖φ(0)‖",
-    );
     if let Ok(trace) = completed(res, "augmented_error")
         && let Some(ts) = continuous(s, spec0)
             .ok()
@@ -782,7 +1049,7 @@ fn theory_claims(out: &mut Out<'_>, res: &ScenarioResult) {
 
     // The sampled loop converges to the continuous one.
     let mut conv_plot = Vec::new();
-    let conv = (|| -> Measured<Claim> {
+    let conv = (|| -> Measured<Measurement> {
         let horizon = 5.0;
         let m = continuous(s, spec0)?;
         let mut x = m.initial_state(spec0.theta0);
@@ -799,7 +1066,7 @@ fn theory_claims(out: &mut Out<'_>, res: &ScenarioResult) {
             k += 1;
         });
         let mut gaps = Vec::new();
-        for h in [2e-3, 1e-3, 5e-4] {
+        for h in CONVERGENCE_SAMPLE_TIMES {
             let mut sp = spec0.clone();
             sp.sample_time = h;
             sp.command_lead = h / 2.0;
@@ -818,29 +1085,26 @@ fn theory_claims(out: &mut Out<'_>, res: &ScenarioResult) {
         }
         conv_plot.push((0.0, ct.clone(), cth.iter().map(|v| v[0]).collect()));
         let ratios: Vec<f64> = gaps.windows(2).map(|w| w[0].1 / w[1].1).collect();
-        Ok(Claim {
-            source: "implementation check".into(),
-            statement: "the sampled augmented-error loop converges to the paper's continuous-time loop as the sample time shrinks".into(),
-            paper: "the paper's algorithm is continuous-time".into(),
+        Ok(Measurement {
             ours: format!(
                 "max over [0, {horizon}] s of ‖θ_sampled − θ_continuous‖: {}; ratios {}",
-                gaps.iter().map(|(h, g)| format!("{g:.2e} at h = {} ms", h * 1e3)).collect::<Vec<_>>().join(", "),
-                ratios.iter().map(|r| format!("{r:.2}")).collect::<Vec<_>>().join(", ")
+                gaps.iter()
+                    .map(|(h, g)| format!("{g:.2e} at h = {} ms", h * 1e3))
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                ratios
+                    .iter()
+                    .map(|r| format!("{r:.2}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
             ),
-            criterion: "first order (the θ step is explicit): each halving of h divides the gap by 1.6–2.6".into(),
-            verdict: Verdict::from(ratios.len() == 2 && ratios.iter().all(|r| (1.6..2.6).contains(r))),
+            observation: Observation::Values(ratios),
         })
     })();
-    out.push(
-        conv,
-        "implementation check",
-        "the sampled loop converges to the continuous one",
-        "—",
-    );
 
     // Theorem 1: the LTV form gives the same command.
     let mut ltv_plot = Vec::new();
-    let ltv = (|| -> Measured<Claim> {
+    let ltv = (|| -> Measured<Measurement> {
         let ae = completed(res, "augmented_error")?;
         let mut sp = spec0.clone();
         sp.form = AfcForm::Ltv;
@@ -866,25 +1130,23 @@ fn theory_claims(out: &mut Out<'_>, res: &ScenarioResult) {
             env_y.push(chunk.iter().fold(0.0, |m: f64, v| m.max(*v)));
         }
         ltv_plot = vec![series("max |u_adaptive − u_LTV| per 0.1 s", env_t, env_y)];
-        Ok(Claim {
-            source: "Sec. IV, Theorem 1, eqs. (16)–(17)".into(),
-            statement: "the AFC with augmented error is equivalent to the LTV compensator dx_c/dt = (A_d − g B Bᵀ) x_c − g B (y − P̂[u]), u = [0 1] x_c, B = R w_F, which contains the internal model A_d".into(),
-            paper: "equivalent (x_c = R θ)".into(),
+        Ok(Measurement {
+            observation: Observation::Each(vec![
+                Observation::Relative {
+                    value: worst,
+                    target: umax,
+                },
+                Observation::Met(ua.len() == ub.len()),
+            ]),
             ours: format!(
-                "the two forms run as separate closed loops on Fig. 11 ({} samples each): max |u_adaptive − u_LTV| = {worst:.1e} ({:.1e} of max |u|); max |θ_c − (Rᵀx_c)_1| = {th_gap:.1e}",
+                "the two forms run as separate closed loops on Fig. 11 ({} samples each): max \
+                 |u_adaptive − u_LTV| = {worst:.1e} ({:.1e} of max |u|); max |θ_c − (Rᵀx_c)_1| \
+                 = {th_gap:.1e}",
                 ua.len(),
                 worst / umax
             ),
-            criterion: "equal to rounding: below 1e-9 of max |u|, sample for sample".into(),
-            verdict: Verdict::from(ua.len() == ub.len() && worst <= 1e-9 * umax),
         })
     })();
-    out.push(
-        ltv,
-        "Sec. IV, Theorem 1",
-        "the LTV form gives the same command",
-        "equivalent",
-    );
 
     let mut panels = Vec::new();
     if !lemma_plot.is_empty() {
@@ -925,11 +1187,26 @@ fn theory_claims(out: &mut Out<'_>, res: &ScenarioResult) {
         ));
     }
     if !panels.is_empty() {
-        out.figure("afc-theory.png", "AFC: Lemma 1, sampling, Theorem 1", "Lemma 1 (‖θ − θ*‖ never increases; continuous loop, and the sampled loop down to its hold floor), the sampled loops against the continuous loop, and the LTV form's command against the parameter form's", &panels, 3);
+        out.figure(
+            "afc-theory.png",
+            "AFC: Lemma 1, sampling, Theorem 1",
+            "Lemma 1 (‖θ − θ*‖ never increases; continuous loop, and the sampled loop down to \
+             its hold floor), the sampled loops against the continuous loop, and the LTV \
+             form's command against the parameter form's",
+            &panels,
+            3,
+        );
     }
+    [lemma, conv, ltv]
 }
 
-fn fig12_claims(out: &mut Out<'_>, res: &ScenarioResult, fig11: Option<&ScenarioResult>) {
+/// Fig. 12: the robustness to P̂ = σ/(s + σ) · P, and the sweep of σ that finds where
+/// it breaks down.
+fn fig12_claims(
+    out: &mut Part<'_>,
+    res: &ScenarioResult,
+    fig11: Option<&ScenarioResult>,
+) -> [Measured<Measurement>; 2] {
     let s = &res.scenario;
     let w = late_window(s);
     // The open loop of Fig. 10 (same plant and disturbance), run here if absent.
@@ -949,15 +1226,7 @@ fn fig12_claims(out: &mut Out<'_>, res: &ScenarioResult, fig11: Option<&Scenario
     })();
     let ol = match ol {
         Ok(v) => v,
-        Err(why) => {
-            out.claims.push(unmeasured(
-                "Sec. V, Fig. 12",
-                "good performance for σ ≥ 100",
-                "σ ≥ 100",
-                why,
-            ));
-            return;
-        }
+        Err(why) => return unmeasured(&why),
     };
     let describe = |name: &str| -> Measured<(String, Option<f64>)> {
         let r = run(res, name)?;
@@ -969,28 +1238,20 @@ fn fig12_claims(out: &mut Out<'_>, res: &ScenarioResult, fig11: Option<&Scenario
             }
         })
     };
-    let good = (|| -> Measured<Claim> {
+    // A diverged run's residual is unbounded: judged as infinite.
+    let residual = |v: Option<f64>| v.unwrap_or(f64::INFINITY);
+    let good = (|| -> Measured<Measurement> {
         let (a, ra) = describe("sigma_1000")?;
         let (b, rb) = describe("sigma_100")?;
-        Ok(Claim {
-            source: "Sec. V, Fig. 12".into(),
-            statement: "with P̂ = σ/(s + σ) · P, good performance is obtained for σ ≥ 100 (σ = 1000 and σ = 100)".into(),
-            paper: "good performance for σ = 1000 and 100".into(),
+        Ok(Measurement {
+            observation: Observation::Values(vec![residual(ra), residual(rb)]),
             ours: format!("late RMS y relative to open loop: σ = 1000: {a}; σ = 100: {b}"),
-            criterion: "both below 5 % of open loop".into(),
-            verdict: Verdict::from(ra.is_some_and(|v| v < 0.05) && rb.is_some_and(|v| v < 0.05)),
         })
     })();
-    out.push(
-        good,
-        "Sec. V, Fig. 12",
-        "good performance for σ ≥ 100",
-        "σ = 1000, 100 good",
-    );
 
     // Where it breaks down: the sweep of σ, on the same plant and disturbance.
     let mut sweep_pts: Vec<(f64, Option<f64>, Option<f64>)> = Vec::new();
-    let bad = (|| -> Measured<Claim> {
+    let bad = (|| -> Measured<Measurement> {
         let (c, rc) = describe("sigma_10")?;
         let (d, rd) = describe("sigma_1")?;
         let base = spec(s, "sigma_100")?;
@@ -1007,7 +1268,7 @@ fn fig12_claims(out: &mut Out<'_>, res: &ScenarioResult, fig11: Option<&Scenario
                 None => (sigma, Some(late_rms(&r.trace, w)? / ol), None),
             });
         }
-        let is_good = |v: &Option<f64>| v.is_some_and(|x| x < 0.05);
+        let is_good = |v: &Option<f64>| v.is_some_and(|x| x < GOOD);
         let smallest_good = sweep_pts
             .iter()
             .take_while(|(_, v, _)| is_good(v))
@@ -1024,12 +1285,11 @@ fn fig12_claims(out: &mut Out<'_>, res: &ScenarioResult, fig11: Option<&Scenario
             .collect();
         // Is the divergence the algorithm's? The continuous-time loop at σ = 10.
         let cstop = continuous_divergence(s, "sigma_10")?;
-        Ok(Claim {
-            source: "Sec. V, Fig. 12".into(),
-            statement: "for smaller σ (σ = 10, σ = 1) the performance is not good: where does it break down?".into(),
-            paper: "good performance only if σ is large enough (σ ≥ 100)".into(),
+        Ok(Measurement {
+            observation: Observation::Values(vec![residual(rc), residual(rd)]),
             ours: format!(
-                "σ = 10: {c}; σ = 1: {d}. Sweep (late RMS / open loop): {}. Good (< 5 %) down to σ = {}, {}; the continuous-time loop at σ = 10 {}",
+                "σ = 10: {c}; σ = 1: {d}. Sweep (late RMS / open loop): {}. Good (< \
+                 {GOOD_PERCENT} %) down to σ = {}, {}; the continuous-time loop at σ = 10 {}",
                 list.join(", "),
                 smallest_good.map_or("—".into(), |v| format!("{v}")),
                 first_bad.map_or("never breaks down".into(), |(sg, v, _)| match v {
@@ -1037,20 +1297,16 @@ fn fig12_claims(out: &mut Out<'_>, res: &ScenarioResult, fig11: Option<&Scenario
                     None => format!("from σ = {sg} the loop diverges"),
                 }),
                 match cstop {
-                    Some(t) => format!("diverges too (at t = {t:.1} s): the breakdown is the algorithm's, not the sampling's"),
-                    None => "stays bounded: the sampled loop's breakdown there is the sampling's".into(),
+                    Some(t) => format!(
+                        "diverges too (at t = {t:.1} s): the breakdown is the algorithm's, not \
+                         the sampling's"
+                    ),
+                    None =>
+                        "stays bounded: the sampled loop's breakdown there is the sampling's".into(),
                 }
             ),
-            criterion: "σ = 10 and σ = 1 are not good (above 5 % of open loop, or unstable)".into(),
-            verdict: Verdict::from(!is_good(&rc) && !is_good(&rd)),
         })
     })();
-    out.push(
-        bad,
-        "Sec. V, Fig. 12",
-        "performance breaks down for small σ",
-        "σ < 100 worse",
-    );
 
     // Fig. 12 figure.
     let mut env = Vec::new();
@@ -1092,19 +1348,32 @@ fn fig12_claims(out: &mut Out<'_>, res: &ScenarioResult, fig11: Option<&Scenario
                     good_pts.iter().map(|p| p.0).collect(),
                     good_pts.iter().map(|p| p.1).collect(),
                 ),
-                series("5 %", vec![lo, hi], vec![5.0, 5.0]),
+                series(
+                    &format!("{GOOD_PERCENT} %"),
+                    vec![lo, hi],
+                    vec![GOOD_PERCENT, GOOD_PERCENT],
+                ),
             ],
             log_x: true,
             log_y: false,
         });
     }
-    out.figure("afc-fig12.png", "AFC, Fig. 12: robustness to P̂ = σ/(s+σ)·P", "Fig. 12 reproduced: output envelopes for σ = 1000, 100, 10, 1 (σ = 10 and 1 diverge), the output at σ = 100, and the residual over a sweep of σ", &panels, 3);
+    out.figure(
+        "afc-fig12.png",
+        "AFC, Fig. 12: robustness to P̂ = σ/(s+σ)·P",
+        "Fig. 12 reproduced: output envelopes for σ = 1000, 100, 10, 1 (σ = 10 and 1 \
+         diverge), the output at σ = 100, and the residual over a sweep of σ",
+        &panels,
+        3,
+    );
+    [good, bad]
 }
 
-fn fig14_claims(out: &mut Out<'_>, res: &ScenarioResult) {
+/// Figs. 13–14: the control on the first mass, through the approximate inverse of P2.
+fn fig14_claims(out: &mut Part<'_>, res: &ScenarioResult) -> [Measured<Measurement>; 1] {
     let s = &res.scenario;
     let w = late_window(s);
-    let c = (|| -> Measured<Claim> {
+    let c = (|| -> Measured<Measurement> {
         let ol_t = completed(res, "open_loop")?;
         let ol = late_rms(ol_t, w)?;
         let tr = completed(res, "augmented_error")?;
@@ -1133,24 +1402,19 @@ fn fig14_claims(out: &mut Out<'_>, res: &ScenarioResult) {
             })
             .fold(0.0, f64::max);
         let umax = column(tr, "u").iter().fold(0.0, |m: f64, v| m.max(v.abs()));
-        Ok(Claim {
-            source: "Sec. V, Figs. 13–14".into(),
-            statement: "with the control on the first mass and the approximate inverse 1000/(s + 1000) · P2⁻¹(s) in front of the plant, the augmented error algorithm (P̂ = P) greatly suppresses the output".into(),
-            paper: "the plant output is greatly suppressed compared with the open loop (Fig. 10)".into(),
+        Ok(Measurement {
+            observation: Observation::Relative {
+                value: r,
+                target: ol,
+            },
             ours: format!(
-                "late RMS y = {r:.2e} = {} of open loop ({ol:.3}); the command path seen by the algorithm, P·P2·P̂2⁻¹, is within {worst:.1}° of P̂ at 3–33 rad/s; max |u| = {umax:.1} (the inverse's gain 1000 at high frequency)",
+                "late RMS y = {r:.2e} = {} of open loop ({ol:.3}); the command path seen by the \
+                 algorithm, P·P2·P̂2⁻¹, is within {worst:.1}° of P̂ at 3–33 rad/s; max |u| = \
+                 {umax:.1} (the inverse's gain 1000 at high frequency)",
                 pct(r / ol)
             ),
-            criterion: "late RMS below 5 % of open loop".into(),
-            verdict: Verdict::from(r / ol < 0.05),
         })
     })();
-    out.push(
-        c,
-        "Sec. V, Figs. 13–14",
-        "control on the first mass: greatly suppressed",
-        "greatly suppressed",
-    );
     if let (Ok(ol), Ok(ae)) = (
         completed(res, "open_loop"),
         completed(res, "augmented_error"),
@@ -1179,6 +1443,79 @@ fn fig14_claims(out: &mut Out<'_>, res: &ScenarioResult) {
                 ],
             ),
         ];
-        out.figure("afc-fig14.png", "AFC, Figs. 13–14: control on the first mass", "Fig. 14 reproduced: the output with the control on the first mass through the approximate inverse of P2, against the open loop", &panels, 3);
+        out.figure(
+            "afc-fig14.png",
+            "AFC, Figs. 13–14: control on the first mass",
+            "Fig. 14 reproduced: the output with the control on the first mass through the \
+             approximate inverse of P2, against the open loop",
+            &panels,
+            3,
+        );
+    }
+    [c]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Verdict;
+
+    #[test]
+    fn every_declared_claim_is_reported_when_its_scenario_is_missing() {
+        let section = section(&Results::default());
+        let specs = claims(None);
+        assert_eq!(section.claims.len(), specs.len());
+        for (claim, spec) in section.claims.iter().zip(&specs) {
+            assert_eq!(claim.statement, spec.statement);
+            assert_eq!(claim.criterion, spec.criterion.describe());
+            assert!(
+                matches!(&claim.verdict, Verdict::NotMeasured(why)
+                    if why.ends_with("was not found under scenarios/")),
+                "{claim:?}"
+            );
+        }
+        assert!(section.figures.is_empty());
+        assert_eq!(section.notes.len(), NOTES.len());
+    }
+
+    #[test]
+    fn the_notes_are_one_list_item_each() {
+        for note in NOTES {
+            let note = note.trim_end();
+            assert!(note.len() > 100, "{note}");
+            assert!(
+                !note.contains('\n'),
+                "a note must stay one report line: {note}"
+            );
+        }
+    }
+
+    /// The criterion column as the report printed it before the claims became data.
+    #[test]
+    fn the_criteria_write_the_report_s_text() {
+        let texts: Vec<String> = claims(None)
+            .iter()
+            .map(|c| c.criterion.describe())
+            .collect();
+        assert_eq!(
+            texts,
+            [
+                "numerator exact to 1e-9; denominator within 0.01 % of the printed, rounded \
+                 factors",
+                "spans [3, 33] rad/s",
+                "all poles in the open left half-plane and the run completes",
+                "both the sampled and the continuous-time loops diverge, with a positive fitted \
+                 growth rate",
+                "late RMS below 1 % of open loop",
+                "measured residual within 25 % of the hold's, and halving with h",
+                "no increase beyond 1e-9 ‖φ(0)‖, a negative slope with R² ≥ 0.8",
+                "first order (the θ step is explicit): each halving of h divides the gap by \
+                 1.6–2.6",
+                "equal to rounding: below 1e-9 of max |u|, sample for sample",
+                "both below 5 % of open loop",
+                "σ = 10 and σ = 1 are not good (above 5 % of open loop, or unstable)",
+                "late RMS below 5 % of open loop",
+            ]
+        );
     }
 }

@@ -132,20 +132,6 @@ pub(crate) struct Collector<'r> {
 }
 
 impl Collector<'_> {
-    /// Adds a measured claim, or, if it could not be measured, says why.
-    pub(crate) fn push(
-        &mut self,
-        claim: Measured<Claim>,
-        source: &str,
-        statement: &str,
-        paper: &str,
-    ) {
-        match claim {
-            Ok(c) => self.claims.push(c),
-            Err(why) => self.claims.push(unmeasured(source, statement, paper, why)),
-        }
-    }
-
     /// Adds a claim whose verdict is `ok`.
     pub(crate) fn claim(
         &mut self,
