@@ -249,27 +249,25 @@ impl Criterion {
                 _ => false,
             },
             (Criterion::Qualitative { .. }, Observation::Met(seen)) => *seen,
+            // Every value and every part is judged, not only up to the first that fails,
+            // so that a part given the wrong kind of observation is never hidden.
             (Criterion::EachOf { count, each }, Values(v)) => {
-                if v.len() != *count {
-                    return Some(false);
-                }
-                for x in v {
-                    if !each.holds(&Value(*x))? {
-                        return Some(false);
-                    }
-                }
-                true
+                let each: Vec<bool> = v
+                    .iter()
+                    .map(|x| each.holds(&Value(*x)))
+                    .collect::<Option<_>>()?;
+                v.len() == *count && each.into_iter().all(|ok| ok)
             }
             (Criterion::AllOf { parts, .. }, Observation::Each(obs)) => {
                 if obs.len() != parts.len() {
                     return None;
                 }
-                for (part, o) in parts.iter().zip(obs) {
-                    if !part.holds(o)? {
-                        return Some(false);
-                    }
-                }
-                true
+                let each: Vec<bool> = parts
+                    .iter()
+                    .zip(obs)
+                    .map(|(part, o)| part.holds(o))
+                    .collect::<Option<_>>()?;
+                each.into_iter().all(|ok| ok)
             }
             _ => return None,
         })
@@ -571,5 +569,13 @@ mod tests {
             None
         );
         assert_eq!(c.holds(&Observation::Values(vec![0.01])), None);
+        // A failing part does not hide a later part's wrong observation.
+        assert_eq!(
+            c.holds(&Observation::Each(vec![
+                Observation::Value(0.06),
+                Observation::Value(1.0)
+            ])),
+            None
+        );
     }
 }
