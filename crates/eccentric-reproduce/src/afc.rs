@@ -6,7 +6,7 @@
 //! in the declared order, and draws its figures; [`section`] judges every claim with
 //! [`ClaimSpec::judge`], so a claim whose scenario is missing keeps its declared text.
 
-use crate::claim::{ClaimSpec, Criterion, Measurement, Observation, Relation, Shown};
+use crate::claim::{ClaimSpec, Criterion, Measurement, Observation};
 use crate::{Figure, Measured, Results, ScenarioResult, Section, draw_figure};
 use eccentric_sim::afc_theory::ContinuousAfc;
 use eccentric_sim::controller::{AfcForm, AfcSpec, Discretization};
@@ -344,12 +344,9 @@ pub(super) fn section(results: &Results) -> Section {
 
 /// A late RMS below `fraction` of the open loop's, the bound printed as a percentage.
 fn late_rms_below(fraction: f64) -> Criterion {
-    Criterion::Compare {
-        subject: "late RMS below",
-        relation: Relation::Below,
+    Criterion::Below {
         bound: fraction,
-        shown: Shown::Percent,
-        tail: " of open loop",
+        rule: "late RMS below {bound:%} % of open loop".into(),
     }
 }
 
@@ -373,21 +370,16 @@ fn claims(plant: Option<&TwoMassSpringDamper>) -> [ClaimSpec; 12] {
                 },
             ),
             paper: "P(s) = s²(s² + 2s + 200) / ((s² + 0.382s + 38.2)(s² + 2.618s + 261.8))".into(),
-            criterion: Criterion::AllOf {
+            criterion: Criterion::All {
                 parts: vec![
-                    Criterion::Compare {
-                        subject: "numerator exact to",
-                        relation: Relation::Below,
+                    Criterion::Below {
                         bound: 1e-9,
-                        shown: Shown::Exponent,
-                        tail: "",
+                        rule: "numerator exact to {bound:e}".into(),
                     },
-                    Criterion::Compare {
-                        subject: "denominator within",
-                        relation: Relation::Below,
+                    Criterion::Below {
                         bound: 1e-4,
-                        shown: Shown::Percent,
-                        tail: " of the printed, rounded factors",
+                        rule: "denominator within {bound:%} % of the printed, rounded factors"
+                            .into(),
                     },
                 ],
                 joiner: "; ",
@@ -401,7 +393,7 @@ fn claims(plant: Option<&TwoMassSpringDamper>) -> [ClaimSpec; 12] {
                 low: 3.0,
                 high: 33.0,
                 tolerance: 1e-6,
-                unit: "rad/s",
+                rule: "spans [{low}, {high}] rad/s".into(),
             },
         },
         ClaimSpec {
@@ -412,12 +404,9 @@ fn claims(plant: Option<&TwoMassSpringDamper>) -> [ClaimSpec; 12] {
             paper: "Fig. 10: a bounded output of amplitude about 3".into(),
             // The run's completing is checked where it is measured: a run that stopped
             // leaves the claim not measured.
-            criterion: Criterion::Compare {
-                subject: "all poles in the open left half-plane and the run completes",
-                relation: Relation::Below,
+            criterion: Criterion::Below {
                 bound: 0.0,
-                shown: Shown::InWords,
-                tail: "",
+                rule: "all poles in the open left half-plane and the run completes".into(),
             },
         },
         // Fig. 11.
@@ -427,17 +416,14 @@ fn claims(plant: Option<&TwoMassSpringDamper>) -> [ClaimSpec; 12] {
                         algorithm makes the system unstable (P is not SPR)"
                 .into(),
             paper: "unstable, although the open-loop system is stable".into(),
-            criterion: Criterion::AllOf {
+            criterion: Criterion::All {
                 parts: vec![
-                    Criterion::Qualitative {
-                        rule: "both the sampled and the continuous-time loops diverge",
+                    Criterion::Observed {
+                        rule: "both the sampled and the continuous-time loops diverge".into(),
                     },
-                    Criterion::Compare {
-                        subject: "with a positive fitted growth rate",
-                        relation: Relation::Above,
+                    Criterion::Above {
                         bound: 0.0,
-                        shown: Shown::InWords,
-                        tail: "",
+                        rule: "with a positive fitted growth rate".into(),
                     },
                 ],
                 joiner: ", ",
@@ -458,14 +444,12 @@ fn claims(plant: Option<&TwoMassSpringDamper>) -> [ClaimSpec; 12] {
                         interval, centred half a sample earlier"
                 .into(),
             paper: "(continuous time: y → 0)".into(),
-            criterion: Criterion::EachOf {
-                count: HOLD_SAMPLE_TIMES.len(),
-                each: Box::new(Criterion::Compare {
-                    subject: "measured residual within",
-                    relation: Relation::Below,
+            criterion: Criterion::Every {
+                count: Some(HOLD_SAMPLE_TIMES.len()),
+                part: Box::new(Criterion::Below {
                     bound: 0.25,
-                    shown: Shown::Percent,
-                    tail: " of the hold's, and halving with h",
+                    rule: "measured residual within {bound:%} % of the hold's, and halving with h"
+                        .into(),
                 }),
             },
         },
@@ -477,28 +461,21 @@ fn claims(plant: Option<&TwoMassSpringDamper>) -> [ClaimSpec; 12] {
                         persistently exciting"
                 .into(),
             paper: "‖φ(t)‖ ≤ ‖φ(0)‖; exponential convergence under PE".into(),
-            criterion: Criterion::AllOf {
+            criterion: Criterion::All {
                 parts: vec![
-                    Criterion::Compare {
-                        subject: "no increase beyond",
-                        relation: Relation::AtMost,
-                        bound: 1e-9,
-                        shown: Shown::Exponent,
-                        tail: " ‖φ(0)‖,",
+                    Criterion::InRange {
+                        low: f64::NEG_INFINITY,
+                        high: 1e-9,
+                        rule: "no increase beyond {high:e} ‖φ(0)‖,".into(),
                     },
-                    Criterion::Compare {
-                        subject: "a negative slope",
-                        relation: Relation::Below,
+                    Criterion::Below {
                         bound: 0.0,
-                        shown: Shown::InWords,
-                        tail: "",
+                        rule: "a negative slope".into(),
                     },
-                    Criterion::Compare {
-                        subject: "with R² ≥",
-                        relation: Relation::AtLeast,
-                        bound: 0.8,
-                        shown: Shown::Plain,
-                        tail: "",
+                    Criterion::InRange {
+                        low: 0.8,
+                        high: f64::INFINITY,
+                        rule: "with R² ≥ {low}".into(),
                     },
                 ],
                 joiner: " ",
@@ -510,14 +487,14 @@ fn claims(plant: Option<&TwoMassSpringDamper>) -> [ClaimSpec; 12] {
                         continuous-time loop as the sample time shrinks"
                 .into(),
             paper: "the paper's algorithm is continuous-time".into(),
-            criterion: Criterion::EachOf {
-                count: CONVERGENCE_SAMPLE_TIMES.len() - 1,
-                each: Box::new(Criterion::Between {
+            criterion: Criterion::Every {
+                count: Some(CONVERGENCE_SAMPLE_TIMES.len() - 1),
+                part: Box::new(Criterion::InRange {
                     low: 1.6,
                     high: 2.6,
-                    subject: "first order (the θ step is explicit): each halving of h \
-                              divides the gap by",
-                    tail: "",
+                    rule: "first order (the θ step is explicit): each halving of h divides the \
+                           gap by {low}–{high}"
+                        .into(),
                 }),
             },
         },
@@ -528,17 +505,15 @@ fn claims(plant: Option<&TwoMassSpringDamper>) -> [ClaimSpec; 12] {
                         B = R w_F, which contains the internal model A_d"
                 .into(),
             paper: "equivalent (x_c = R θ)".into(),
-            criterion: Criterion::AllOf {
+            criterion: Criterion::All {
                 parts: vec![
-                    Criterion::Compare {
-                        subject: "equal to rounding: below",
-                        relation: Relation::AtMost,
-                        bound: 1e-9,
-                        shown: Shown::Exponent,
-                        tail: " of max |u|",
+                    Criterion::InRange {
+                        low: f64::NEG_INFINITY,
+                        high: 1e-9,
+                        rule: "equal to rounding: below {high:e} of max |u|".into(),
                     },
-                    Criterion::Qualitative {
-                        rule: "sample for sample",
+                    Criterion::Observed {
+                        rule: "sample for sample".into(),
                     },
                 ],
                 joiner: ", ",
@@ -551,14 +526,11 @@ fn claims(plant: Option<&TwoMassSpringDamper>) -> [ClaimSpec; 12] {
                         (σ = 1000 and σ = 100)"
                 .into(),
             paper: "good performance for σ = 1000 and 100".into(),
-            criterion: Criterion::EachOf {
-                count: 2,
-                each: Box::new(Criterion::Compare {
-                    subject: "both below",
-                    relation: Relation::Below,
+            criterion: Criterion::Every {
+                count: Some(2),
+                part: Box::new(Criterion::Below {
                     bound: GOOD,
-                    shown: Shown::Percent,
-                    tail: " of open loop",
+                    rule: "both below {bound:%} % of open loop".into(),
                 }),
             },
         },
@@ -568,14 +540,14 @@ fn claims(plant: Option<&TwoMassSpringDamper>) -> [ClaimSpec; 12] {
                         does it break down?"
                 .into(),
             paper: "good performance only if σ is large enough (σ ≥ 100)".into(),
-            criterion: Criterion::EachOf {
-                count: 2,
-                each: Box::new(Criterion::Compare {
-                    subject: "σ = 10 and σ = 1 are not good (above",
-                    relation: Relation::AtLeast,
-                    bound: GOOD,
-                    shown: Shown::Percent,
-                    tail: " of open loop, or unstable)",
+            criterion: Criterion::Every {
+                count: Some(2),
+                part: Box::new(Criterion::InRange {
+                    low: GOOD,
+                    high: f64::INFINITY,
+                    rule: "σ = 10 and σ = 1 are not good (above {low:%} % of open loop, or \
+                           unstable)"
+                        .into(),
                 }),
             },
         },
@@ -772,7 +744,7 @@ fn fig11_claims(out: &mut Part<'_>, res: &ScenarioResult) -> [Measured<Measureme
             let late = late_rms(&r.result.trace, w)?;
             return Ok(Measurement {
                 observation: Observation::Each(vec![
-                    Observation::Met(false),
+                    Observation::Fact(false),
                     Observation::Value(f64::NAN),
                 ]),
                 ours: format!("the run completed; late RMS y = {late:.3e}"),
@@ -785,7 +757,7 @@ fn fig11_claims(out: &mut Part<'_>, res: &ScenarioResult) -> [Measured<Measureme
             // The sampled loop diverged (it stopped); whether both did is the continuous
             // loop's answer.
             observation: Observation::Each(vec![
-                Observation::Met(cont_stop.is_some()),
+                Observation::Fact(cont_stop.is_some()),
                 Observation::Value(rate),
             ]),
             ours: format!(
@@ -1136,7 +1108,7 @@ fn theory_claims(out: &mut Part<'_>, res: &ScenarioResult) -> [Measured<Measurem
                     value: worst,
                     target: umax,
                 },
-                Observation::Met(ua.len() == ub.len()),
+                Observation::Fact(ua.len() == ub.len()),
             ]),
             ours: format!(
                 "the two forms run as separate closed loops on Fig. 11 ({} samples each): max \

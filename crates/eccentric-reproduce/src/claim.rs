@@ -76,73 +76,13 @@ pub enum Criterion {
         /// Why, after the numbers.
         remark: &'static str,
     },
-    // --- afc section ---
-    /// One number against `bound`, on [`Observation::Value`], or on
-    /// [`Observation::Relative`] as the fraction `value / |target|`: the text is
-    /// `{subject} {bound}{tail}`, the bound printed as `shown` says (with
-    /// [`Shown::InWords`] the words state it: "a negative slope" for `< 0`).
-    Compare {
-        /// The words before the bound, the relation's among them ("late RMS below").
-        subject: &'static str,
-        /// How the quantity must stand to the bound.
-        relation: Relation,
-        /// The bound.
-        bound: f64,
-        /// How the bound is printed.
-        shown: Shown,
-        /// The words after it, with their leading space or comma (" of open loop").
-        tail: &'static str,
-    },
-    /// `value` in `[low, high)`, on [`Observation::Value`]: "{subject} {low}–{high}{tail}".
-    Between {
-        /// The least value.
-        low: f64,
-        /// The bound it stays below.
-        high: f64,
-        /// The words before the range.
-        subject: &'static str,
-        /// The words after it.
-        tail: &'static str,
-    },
-    /// A range measured over the run equals `[low, high]` (to `tolerance`, the rounding
-    /// of the reading, not printed), on [`Observation::Values`] `[least, largest]`:
-    /// "spans [3, 33] rad/s".
-    Spans {
-        /// The range's lower end.
-        low: f64,
-        /// Its upper end.
-        high: f64,
-        /// How far an end may be from the stated one.
-        tolerance: f64,
-        /// The unit, printed after the range.
-        unit: &'static str,
-    },
-    /// A judgement stated in words, on [`Observation::Met`]: whether the measuring
-    /// function saw it (a run stopped for divergence, two traces of the same length).
-    Qualitative {
-        /// The rule, as the report states it.
-        rule: &'static str,
-    },
-    /// Exactly `count` values, each meeting `each` (on [`Observation::Value`]), on
-    /// [`Observation::Values`]; the text is `each`'s.
-    EachOf {
-        /// How many values must have been measured.
-        count: usize,
-        /// The criterion every value meets.
-        each: Box<Criterion>,
-    },
-    /// Every part holds on its own observation, in order, on [`Observation::Each`] with
-    /// as many observations as parts; the text is the parts' joined by `joiner`.
-    AllOf {
-        /// The criteria, all of which must hold.
-        parts: Vec<Criterion>,
-        /// What stands between their texts.
-        joiner: &'static str,
-    },
-    // --- aec_rig section ---
+    // --- the general criteria, shared by the sections ---
     /// `low ≤ value ≤ high` on [`Observation::Value`], or for every value of a non-empty
-    /// [`Observation::Values`]; an open side is `±∞`. The text is `rule` with `{low}` and
-    /// `{high}` where the bounds are printed (see [`fill`]): "between {low} and {high} dB".
+    /// [`Observation::Values`]; an open side is `±∞`. On [`Observation::Relative`] the
+    /// bounds are fractions of the measured target: `low·|target| ≤ value ≤
+    /// high·|target|` ("below 1 % of the open loop's"). The text is `rule` with `{low}`
+    /// and `{high}` where the bounds are printed (see [`fill`]): "between {low} and {high}
+    /// dB".
     InRange {
         /// The least value that holds.
         low: f64,
@@ -151,8 +91,10 @@ pub enum Criterion {
         /// The text, with the bounds' places marked.
         rule: Cow<'static, str>,
     },
-    /// `value < bound`, strictly, on [`Observation::Value`] or every value of a non-empty
-    /// [`Observation::Values`]; `{bound}` in `rule` prints it: "below {bound:e} rad/s".
+    /// `value < bound`, strictly, on [`Observation::Value`], every value of a non-empty
+    /// [`Observation::Values`], or on [`Observation::Relative`] as `value < bound·|target|`
+    /// (as for [`Criterion::InRange`]); `{bound}` in `rule` prints it: "below {bound:e}
+    /// rad/s", "below {bound:%} % of open loop".
     Below {
         /// The bound the value stays under.
         bound: f64,
@@ -216,23 +158,76 @@ pub enum Criterion {
         /// The text.
         rule: Cow<'static, str>,
     },
+    /// The values of a non-empty [`Observation::Values`] span `[low, high]`: their least
+    /// is within `tolerance` of `low` and their largest within `tolerance` of `high`
+    /// (strictly). The tolerance is the reading's rounding, not part of the claim, so it
+    /// is not printed; `{low}` and `{high}` in `rule` print the ends: "spans [{low},
+    /// {high}] rad/s".
+    Spans {
+        /// The least value the range must reach.
+        low: f64,
+        /// The largest.
+        high: f64,
+        /// How far a measured end may be from the stated one.
+        tolerance: f64,
+        /// The text, with the ends' places marked.
+        rule: Cow<'static, str>,
+    },
+    /// `part` holds for each of several observations of the same thing (at every speed
+    /// level, for every sample time): on [`Observation::Values`], each value as an
+    /// [`Observation::Value`]; on [`Observation::Each`], each observation. There must be at
+    /// least one, and exactly `count` if it is given, so that a measurement the section
+    /// lost fails the claim rather than passing it. The text is the part's.
+    Every {
+        /// How many observations there must be, if the claim names a number.
+        count: Option<usize>,
+        /// The criterion each observation must meet.
+        part: Box<Criterion>,
+    },
 }
 
 /// `rule` with each `{name}` of `numbers` replaced by the number as [`num`] prints it,
-/// and each `{name:e}` by its exponent form (`1e-6`): the number is written once, in the
-/// criterion, and the text cannot state another.
+/// each `{name:e}` by its exponent form (`1e-6`) and each `{name:%}` by the number in
+/// percent (`0.05` as `5`): the number is written once, in the criterion, and the text
+/// cannot state another.
 fn fill(rule: &str, numbers: &[(&str, f64)]) -> String {
     numbers.iter().fold(rule.to_owned(), |text, (name, x)| {
         text.replace(&format!("{{{name}:e}}"), &format!("{x:e}"))
+            .replace(&format!("{{{name}:%}}"), &num(100.0 * x))
             .replace(&format!("{{{name}}}"), &num(*x))
     })
 }
 
-/// `ok` of one value, or of every value of a non-empty list; `None` for another kind.
-fn each_value(observation: &Observation, ok: impl Fn(f64) -> bool) -> Option<bool> {
+/// `ok(value, scale)` of one value, of every value of a non-empty list (scale 1), or of
+/// a value relative to its measured target (scale `|target|`); `None` for another kind.
+fn each_value(observation: &Observation, ok: impl Fn(f64, f64) -> bool) -> Option<bool> {
     match observation {
-        Observation::Value(v) => Some(ok(*v)),
-        Observation::Values(v) => Some(!v.is_empty() && v.iter().all(|x| ok(*x))),
+        Observation::Value(v) => Some(ok(*v, 1.0)),
+        Observation::Relative { value, target } => Some(ok(*value, target.abs())),
+        Observation::Values(v) => Some(!v.is_empty() && v.iter().all(|x| ok(*x, 1.0))),
+        _ => None,
+    }
+}
+
+/// `bound` as a fraction of `scale`; an open side stays open whatever the scale (`∞ · 0`
+/// would be NaN and fail every value).
+fn scaled(bound: f64, scale: f64) -> f64 {
+    if bound.is_infinite() {
+        bound
+    } else {
+        bound * scale
+    }
+}
+
+/// The verdicts of `part` on each of `observation`'s instances (see [`Criterion::Every`]);
+/// `None` if `observation` is not a list or `part` cannot judge an instance.
+fn every(part: &Criterion, observation: &Observation) -> Option<Vec<bool>> {
+    match observation {
+        Observation::Values(v) => v
+            .iter()
+            .map(|x| part.holds(&Observation::Value(*x)))
+            .collect(),
+        Observation::Each(v) => v.iter().map(|o| part.holds(o)).collect(),
         _ => None,
     }
 }
@@ -259,7 +254,7 @@ fn has_nan(observation: &Observation) -> bool {
         Observation::Value(v) => v.is_nan(),
         Observation::Relative { value, target } => value.is_nan() || target.is_nan(),
         Observation::Values(v) => v.iter().any(|x| x.is_nan()),
-        Observation::Fact(_) | Observation::Met(_) => false,
+        Observation::Fact(_) => false,
         Observation::Each(v) => v.iter().any(has_nan),
     }
 }
@@ -293,32 +288,11 @@ impl Criterion {
                 remark,
                 ..
             } => format!("{rule} (ratio {}–{}); {remark}", num(*low), num(*high)),
-            // --- afc section ---
-            Criterion::Compare {
-                subject,
-                bound,
-                shown,
-                tail,
-                ..
-            } => match shown {
-                Shown::Percent => format!("{subject} {} %{tail}", num(100.0 * bound)),
-                Shown::Exponent => format!("{subject} {bound:e}{tail}"),
-                Shown::Plain => format!("{subject} {}{tail}", num(*bound)),
-                Shown::InWords => format!("{subject}{tail}"),
-            },
-            Criterion::Between {
-                low,
-                high,
-                subject,
-                tail,
-            } => format!("{subject} {}–{}{tail}", num(*low), num(*high)),
-            Criterion::Spans {
-                low, high, unit, ..
-            } => format!("spans [{}, {}] {unit}", num(*low), num(*high)),
-            Criterion::Qualitative { rule } => (*rule).to_owned(),
-            Criterion::EachOf { each, .. } => each.describe(),
-            // --- aec_rig section ---
-            Criterion::InRange { low, high, rule } => fill(rule, &[("low", *low), ("high", *high)]),
+            // --- the general criteria, shared by the sections ---
+            Criterion::InRange { low, high, rule }
+            | Criterion::Spans {
+                low, high, rule, ..
+            } => fill(rule, &[("low", *low), ("high", *high)]),
             Criterion::Below { bound, rule } | Criterion::Above { bound, rule } => {
                 fill(rule, &[("bound", *bound)])
             }
@@ -332,13 +306,12 @@ impl Criterion {
                 &[("target", *target), ("tolerance", 100.0 * tolerance)],
             ),
             Criterion::Observed { rule } | Criterion::Not { rule, .. } => rule.clone().into_owned(),
-            Criterion::AllOf { parts, joiner }
-            | Criterion::All { parts, joiner }
-            | Criterion::Any { parts, joiner } => parts
+            Criterion::All { parts, joiner } | Criterion::Any { parts, joiner } => parts
                 .iter()
                 .map(Criterion::describe)
                 .collect::<Vec<_>>()
                 .join(joiner),
+            Criterion::Every { part, .. } => part.describe(),
         }
     }
 
@@ -362,59 +335,16 @@ impl Criterion {
                 },
                 Values(v),
             ) => v.len() == *count && v.iter().all(|r| (*low..*high).contains(r)),
-            // --- afc section ---
-            (
-                Criterion::Compare {
-                    relation, bound, ..
-                },
-                Value(v),
-            ) => relation.test(*v, *bound),
-            (
-                Criterion::Compare {
-                    relation, bound, ..
-                },
-                Relative { value, target },
-            ) => relation.test(value / target.abs(), *bound),
-            (Criterion::Between { low, high, .. }, Value(v)) => (*low..*high).contains(v),
-            (
-                Criterion::Spans {
-                    low,
-                    high,
-                    tolerance,
-                    ..
-                },
-                Values(v),
-            ) => match v.as_slice() {
-                [a, b] => (a - low).abs() < *tolerance && (b - high).abs() < *tolerance,
-                _ => false,
-            },
-            (Criterion::Qualitative { .. }, Observation::Met(seen)) => *seen,
-            // Every value and every part is judged, not only up to the first that fails,
-            // so that a part given the wrong kind of observation is never hidden.
-            (Criterion::EachOf { count, each }, Values(v)) => {
-                let each: Vec<bool> = v
-                    .iter()
-                    .map(|x| each.holds(&Value(*x)))
-                    .collect::<Option<_>>()?;
-                v.len() == *count && each.into_iter().all(|ok| ok)
-            }
-            (Criterion::AllOf { parts, .. }, Observation::Each(obs)) => {
-                if obs.len() != parts.len() {
-                    return None;
-                }
-                let each: Vec<bool> = parts
-                    .iter()
-                    .zip(obs)
-                    .map(|(part, o)| part.holds(o))
-                    .collect::<Option<_>>()?;
-                each.into_iter().all(|ok| ok)
-            }
-            // --- aec_rig section ---
+            // --- the general criteria, shared by the sections ---
             (Criterion::InRange { low, high, .. }, o) => {
-                return each_value(o, |v| *low <= v && v <= *high);
+                return each_value(o, |v, s| scaled(*low, s) <= v && v <= scaled(*high, s));
             }
-            (Criterion::Below { bound, .. }, o) => return each_value(o, |v| v < *bound),
-            (Criterion::Above { bound, .. }, o) => return each_value(o, |v| v > *bound),
+            (Criterion::Below { bound, .. }, o) => {
+                return each_value(o, |v, s| v < scaled(*bound, s));
+            }
+            (Criterion::Above { bound, .. }, o) => {
+                return each_value(o, |v, s| v > scaled(*bound, s));
+            }
             (Criterion::Near { tolerance, .. }, Relative { value, target }) => {
                 (value - target).abs() <= tolerance * target.abs()
             }
@@ -428,6 +358,30 @@ impl Criterion {
             (Criterion::All { parts, .. }, o) => each_part(parts, o)?.iter().all(|ok| *ok),
             (Criterion::Any { parts, .. }, o) => each_part(parts, o)?.iter().any(|ok| *ok),
             (Criterion::Not { part, .. }, o) => !part.holds(o)? && !has_nan(o),
+            (
+                Criterion::Spans {
+                    low,
+                    high,
+                    tolerance,
+                    ..
+                },
+                Values(v),
+            ) => {
+                let least = v.iter().copied().fold(f64::INFINITY, f64::min);
+                let largest = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+                !v.is_empty()
+                    && !has_nan(observation)
+                    && (least - low).abs() < *tolerance
+                    && (largest - high).abs() < *tolerance
+            }
+            // Every instance is judged, not only up to the first that fails, so that one
+            // given the wrong kind of observation is never hidden.
+            (Criterion::Every { count, part }, o) => {
+                let each = every(part, o)?;
+                !each.is_empty()
+                    && count.is_none_or(|n| each.len() == n)
+                    && each.iter().all(|ok| *ok)
+            }
             _ => return None,
         })
     }
@@ -447,13 +401,11 @@ pub enum Observation {
     },
     /// Several numbers (ratios, one per refinement).
     Values(Vec<f64>),
-    // --- afc section ---
-    /// Whether a qualitative rule was seen to hold in the run (a loop diverged).
-    Met(bool),
-    // --- aec_rig section ---
+    // --- the general criteria, shared by the sections ---
     /// Whether a qualitative fact was observed on the traces.
     Fact(bool),
-    /// One observation per part of a [`Criterion::All`], [`Criterion::AllOf`] or [`Criterion::Any`], in order.
+    /// One observation per part of a [`Criterion::All`] or [`Criterion::Any`], in order,
+    /// or one per instance of a [`Criterion::Every`].
     Each(Vec<Observation>),
 }
 
@@ -505,46 +457,6 @@ impl ClaimSpec {
             verdict,
         }
     }
-}
-
-// --- afc section ---
-/// How a quantity of [`Criterion::Compare`] must stand to its bound.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Relation {
-    /// `<`.
-    Below,
-    /// `≤`.
-    AtMost,
-    /// `≥`.
-    AtLeast,
-    /// `>`.
-    Above,
-}
-
-impl Relation {
-    /// Whether `value` stands so to `bound`; a NaN never does.
-    fn test(self, value: f64, bound: f64) -> bool {
-        match self {
-            Relation::Below => value < bound,
-            Relation::AtMost => value <= bound,
-            Relation::AtLeast => value >= bound,
-            Relation::Above => value > bound,
-        }
-    }
-}
-
-// --- afc section ---
-/// How [`Criterion::Compare`] prints its bound.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Shown {
-    /// As a percentage: `0.01` is "1 %".
-    Percent,
-    /// In exponent form: "1e-9".
-    Exponent,
-    /// As the number: "0.8".
-    Plain,
-    /// Not printed: the subject's words state it ("the open left half-plane" for `< 0`).
-    InWords,
 }
 
 #[cfg(test)]
@@ -618,130 +530,7 @@ mod tests {
         assert_eq!((c.verdict, c.ours.as_str()), (Verdict::Fails, "99.9×"));
     }
 
-    // --- afc section ---
-    #[test]
-    fn a_comparison_prints_its_bound_as_it_judges_by_it() {
-        let below = |shown, subject, tail| Criterion::Compare {
-            subject,
-            relation: Relation::Below,
-            bound: 0.01,
-            shown,
-            tail,
-        };
-        let c = below(Shown::Percent, "late RMS below", " of open loop");
-        assert_eq!(c.describe(), "late RMS below 1 % of open loop");
-        let rel = |value| Observation::Relative {
-            value,
-            target: -2.0,
-        };
-        assert_eq!(c.holds(&rel(0.0199)), Some(true));
-        assert_eq!(c.holds(&rel(0.02)), Some(false));
-        assert_eq!(c.holds(&rel(f64::NAN)), Some(false));
-        assert_eq!(c.holds(&Observation::Value(0.0099)), Some(true));
-        assert_eq!(c.holds(&Observation::Met(true)), None);
-        let c = below(Shown::Exponent, "numerator exact to", "");
-        assert_eq!(c.describe(), "numerator exact to 1e-2");
-        let c = below(Shown::Plain, "gap below", " N");
-        assert_eq!(c.describe(), "gap below 0.01 N");
-        let c = below(Shown::InWords, "small", "");
-        assert_eq!(c.describe(), "small");
-        let at = |relation, v| {
-            Criterion::Compare {
-                subject: "",
-                relation,
-                bound: 0.8,
-                shown: Shown::Plain,
-                tail: "",
-            }
-            .holds(&Observation::Value(v))
-        };
-        assert_eq!(at(Relation::AtLeast, 0.8), Some(true));
-        assert_eq!(at(Relation::Above, 0.8), Some(false));
-        assert_eq!(at(Relation::AtMost, 0.8), Some(true));
-        assert_eq!(at(Relation::Below, 0.8), Some(false));
-        assert_eq!(at(Relation::AtLeast, f64::NAN), Some(false));
-    }
-
-    // --- afc section ---
-    #[test]
-    fn ranges_judgements_and_compounds_decide_on_their_observations() {
-        let c = Criterion::Between {
-            low: 1.6,
-            high: 2.6,
-            subject: "each halving divides the gap by",
-            tail: "",
-        };
-        assert_eq!(c.describe(), "each halving divides the gap by 1.6–2.6");
-        assert_eq!(c.holds(&Observation::Value(1.6)), Some(true));
-        assert_eq!(c.holds(&Observation::Value(2.6)), Some(false));
-        let c = Criterion::Spans {
-            low: 3.0,
-            high: 33.0,
-            tolerance: 1e-6,
-            unit: "rad/s",
-        };
-        assert_eq!(c.describe(), "spans [3, 33] rad/s");
-        assert_eq!(c.holds(&Observation::Values(vec![3.0, 33.0])), Some(true));
-        assert_eq!(c.holds(&Observation::Values(vec![3.0, 32.99])), Some(false));
-        assert_eq!(c.holds(&Observation::Values(vec![3.0])), Some(false));
-        let c = Criterion::Qualitative {
-            rule: "the loop diverges",
-        };
-        assert_eq!(c.describe(), "the loop diverges");
-        assert_eq!(c.holds(&Observation::Met(true)), Some(true));
-        assert_eq!(c.holds(&Observation::Met(false)), Some(false));
-        assert_eq!(c.holds(&Observation::Value(1.0)), None);
-        let below_5 = Criterion::Compare {
-            subject: "both below",
-            relation: Relation::Below,
-            bound: 0.05,
-            shown: Shown::Percent,
-            tail: " of open loop",
-        };
-        let c = Criterion::EachOf {
-            count: 2,
-            each: Box::new(below_5.clone()),
-        };
-        assert_eq!(c.describe(), "both below 5 % of open loop");
-        assert_eq!(c.holds(&Observation::Values(vec![0.01, 0.04])), Some(true));
-        assert_eq!(
-            c.holds(&Observation::Values(vec![0.01, f64::INFINITY])),
-            Some(false)
-        );
-        assert_eq!(c.holds(&Observation::Values(vec![0.01])), Some(false));
-        let c = Criterion::AllOf {
-            parts: vec![
-                below_5,
-                Criterion::Qualitative {
-                    rule: "sample for sample",
-                },
-            ],
-            joiner: ", ",
-        };
-        assert_eq!(
-            c.describe(),
-            "both below 5 % of open loop, sample for sample"
-        );
-        let each = |v, seen| Observation::Each(vec![Observation::Value(v), Observation::Met(seen)]);
-        assert_eq!(c.holds(&each(0.01, true)), Some(true));
-        assert_eq!(c.holds(&each(0.01, false)), Some(false));
-        assert_eq!(c.holds(&each(0.06, true)), Some(false));
-        assert_eq!(
-            c.holds(&Observation::Each(vec![Observation::Value(0.01)])),
-            None
-        );
-        assert_eq!(c.holds(&Observation::Values(vec![0.01])), None);
-        // A failing part does not hide a later part's wrong observation.
-        assert_eq!(
-            c.holds(&Observation::Each(vec![
-                Observation::Value(0.06),
-                Observation::Value(1.0)
-            ])),
-            None
-        );
-    }
-
-    // --- aec_rig section ---
+    // --- the general criteria ---
     #[test]
     fn a_range_prints_its_bounds_where_the_rule_marks_them_and_judges_by_them() {
         let c = Criterion::InRange {
@@ -873,5 +662,115 @@ mod tests {
         assert_eq!(not.holds(&Observation::Value(0.9)), Some(false));
         // A NaN fails the part but is no evidence that the reading fails.
         assert_eq!(not.holds(&Observation::Value(f64::NAN)), Some(false));
+    }
+
+    #[test]
+    fn a_bound_relative_to_a_measured_target_prints_in_percent_and_scales_by_the_target() {
+        let c = Criterion::Below {
+            bound: 0.01,
+            rule: "late RMS below {bound:%} % of open loop".into(),
+        };
+        assert_eq!(c.describe(), "late RMS below 1 % of open loop");
+        let rel = |value, target| Observation::Relative { value, target };
+        assert_eq!(c.holds(&rel(0.0199, 2.0)), Some(true));
+        assert_eq!(c.holds(&rel(0.02, 2.0)), Some(false));
+        // The target's sign does not turn the bound over.
+        assert_eq!(c.holds(&rel(0.0199, -2.0)), Some(true));
+        assert_eq!(c.holds(&rel(f64::NAN, 2.0)), Some(false));
+        assert_eq!(c.holds(&rel(0.0, f64::NAN)), Some(false));
+        let c = Criterion::InRange {
+            low: f64::NEG_INFINITY,
+            high: 1e-9,
+            rule: "no increase beyond {high:e} ‖φ(0)‖".into(),
+        };
+        assert_eq!(c.describe(), "no increase beyond 1e-9 ‖φ(0)‖");
+        assert_eq!(c.holds(&rel(1e-9, 1.0)), Some(true));
+        assert_eq!(c.holds(&rel(2.1e-9, 2.0)), Some(false));
+        // An open side stays open on a zero target (∞ · 0 is not a bound).
+        assert_eq!(c.holds(&rel(0.0, 0.0)), Some(true));
+        let c = Criterion::InRange {
+            low: 0.05,
+            high: f64::INFINITY,
+            rule: "not good (above {low:%} % of open loop, or unstable)".into(),
+        };
+        assert_eq!(
+            c.describe(),
+            "not good (above 5 % of open loop, or unstable)"
+        );
+        assert_eq!(c.holds(&Observation::Value(f64::INFINITY)), Some(true));
+        assert_eq!(c.holds(&Observation::Value(0.0499)), Some(false));
+        // The percent form rounds away the floating-point noise of 100 · x.
+        let c = Criterion::Below {
+            bound: 1e-4,
+            rule: "within {bound:%} %".into(),
+        };
+        assert_eq!(c.describe(), "within 0.01 %");
+    }
+
+    #[test]
+    fn a_span_needs_both_ends_reached_to_the_reading_s_rounding() {
+        let c = Criterion::Spans {
+            low: 3.0,
+            high: 33.0,
+            tolerance: 1e-6,
+            rule: "spans [{low}, {high}] rad/s".into(),
+        };
+        assert_eq!(c.describe(), "spans [3, 33] rad/s");
+        let values = |v: &[f64]| Observation::Values(v.to_vec());
+        assert_eq!(c.holds(&values(&[3.0, 33.0 - 1e-7])), Some(true));
+        // The ends are the least and the largest, in whatever order they come.
+        assert_eq!(c.holds(&values(&[18.0, 33.0, 3.0])), Some(true));
+        assert_eq!(c.holds(&values(&[3.0, 32.99])), Some(false));
+        assert_eq!(c.holds(&values(&[2.9, 33.0])), Some(false));
+        assert_eq!(c.holds(&values(&[3.0])), Some(false));
+        assert_eq!(c.holds(&values(&[])), Some(false));
+        assert_eq!(c.holds(&values(&[3.0, f64::NAN, 33.0])), Some(false));
+        assert_eq!(c.holds(&Observation::Value(3.0)), None);
+    }
+
+    #[test]
+    fn every_instance_must_hold_and_a_declared_count_must_be_met() {
+        let c = Criterion::Every {
+            count: Some(2),
+            part: Box::new(Criterion::Below {
+                bound: 0.05,
+                rule: "both below {bound:%} % of open loop".into(),
+            }),
+        };
+        assert_eq!(c.describe(), "both below 5 % of open loop");
+        let values = |v: &[f64]| Observation::Values(v.to_vec());
+        assert_eq!(c.holds(&values(&[0.01, 0.04])), Some(true));
+        assert_eq!(c.holds(&values(&[0.01, f64::INFINITY])), Some(false));
+        // One lost measurement fails the claim, though what is left holds.
+        assert_eq!(c.holds(&values(&[0.01])), Some(false));
+        assert_eq!(c.holds(&values(&[0.01, 0.02, 0.03])), Some(false));
+        // Instances of another kind: each judged as the part judges it.
+        let rel = |value| Observation::Relative { value, target: 1.0 };
+        assert_eq!(
+            c.holds(&Observation::Each(vec![rel(0.01), rel(0.02)])),
+            Some(true)
+        );
+        assert_eq!(
+            c.holds(&Observation::Each(vec![rel(0.01), rel(0.2)])),
+            Some(false)
+        );
+        // A failing instance does not hide a later one of the wrong kind.
+        assert_eq!(
+            c.holds(&Observation::Each(vec![rel(0.2), Observation::Fact(true)])),
+            None
+        );
+        let any_count = Criterion::Every {
+            count: None,
+            part: Box::new(Criterion::Observed {
+                rule: "completes".into(),
+            }),
+        };
+        let facts =
+            |v: &[bool]| Observation::Each(v.iter().map(|f| Observation::Fact(*f)).collect());
+        assert_eq!(any_count.holds(&facts(&[true, true, true])), Some(true));
+        assert_eq!(any_count.holds(&facts(&[true, false])), Some(false));
+        // None observed shows nothing.
+        assert_eq!(any_count.holds(&facts(&[])), Some(false));
+        assert_eq!(any_count.holds(&Observation::Fact(true)), None);
     }
 }
