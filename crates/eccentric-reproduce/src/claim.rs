@@ -184,6 +184,31 @@ pub enum Criterion {
         /// The criterion each observation must meet.
         part: Box<Criterion>,
     },
+    /// Each of `values` is a member, on [`Observation::Members`]; `{values}` in `rule`
+    /// lists them: "stable at {values} rad/s" is "stable at 20, 30 and 40 rad/s".
+    Includes {
+        /// The values that must be members.
+        values: Vec<f64>,
+        /// The text, with the list's place marked.
+        rule: Cow<'static, str>,
+    },
+    /// Every point of the grid in `[low, high]` is a member, on [`Observation::Members`]
+    /// (with `±∞`, every point of it); `{low}` and `{high}` in `rule` print the band:
+    /// "every table speed in {low}–{high} rad/s".
+    Covers {
+        /// The band's lower end.
+        low: f64,
+        /// Its upper end.
+        high: f64,
+        /// The text, with the band's ends marked.
+        rule: Cow<'static, str>,
+    },
+    /// The members are the grid's points, no more and no fewer, on
+    /// [`Observation::Members`]: "the simulation agrees with the poles at every speed".
+    SameMembers {
+        /// The text.
+        rule: Cow<'static, str>,
+    },
 }
 
 /// `rule` with each `{name}` of `numbers` replaced by the number as [`num`] prints it,
@@ -196,6 +221,22 @@ fn fill(rule: &str, numbers: &[(&str, f64)]) -> String {
             .replace(&format!("{{{name}:%}}"), &num(100.0 * x))
             .replace(&format!("{{{name}}}"), &num(*x))
     })
+}
+
+/// `values` in words, as [`num`] prints each: `20, 30 and 40`.
+fn listed(values: &[f64]) -> String {
+    let v: Vec<String> = values.iter().map(|x| num(*x)).collect();
+    match v.split_last() {
+        None => String::new(),
+        Some((last, [])) => last.clone(),
+        Some((last, rest)) => format!("{} and {last}", rest.join(", ")),
+    }
+}
+
+/// `x` in percent as a criterion prints it (`0.01` as `1 %`), for an "ours" text that
+/// quotes a criterion's number.
+pub fn percent(x: f64) -> String {
+    format!("{} %", num(100.0 * x))
 }
 
 /// `ok(value, scale)` of one value, of every value of a non-empty list (scale 1), or of
@@ -255,6 +296,7 @@ fn has_nan(observation: &Observation) -> bool {
         Observation::Relative { value, target } => value.is_nan() || target.is_nan(),
         Observation::Values(v) => v.iter().any(|x| x.is_nan()),
         Observation::Fact(_) => false,
+        Observation::Members { members, of } => members.iter().chain(of).any(|x| x.is_nan()),
         Observation::Each(v) => v.iter().any(has_nan),
     }
 }
@@ -290,6 +332,7 @@ impl Criterion {
             } => format!("{rule} (ratio {}–{}); {remark}", num(*low), num(*high)),
             // --- the general criteria, shared by the sections ---
             Criterion::InRange { low, high, rule }
+            | Criterion::Covers { low, high, rule }
             | Criterion::Spans {
                 low, high, rule, ..
             } => fill(rule, &[("low", *low), ("high", *high)]),
@@ -305,7 +348,10 @@ impl Criterion {
                 rule,
                 &[("target", *target), ("tolerance", 100.0 * tolerance)],
             ),
-            Criterion::Observed { rule } | Criterion::Not { rule, .. } => rule.clone().into_owned(),
+            Criterion::Observed { rule }
+            | Criterion::Not { rule, .. }
+            | Criterion::SameMembers { rule } => rule.clone().into_owned(),
+            Criterion::Includes { values, rule } => rule.replace("{values}", &listed(values)),
             Criterion::All { parts, joiner } | Criterion::Any { parts, joiner } => parts
                 .iter()
                 .map(Criterion::describe)
@@ -376,6 +422,16 @@ impl Criterion {
             }
             // Every instance is judged, not only up to the first that fails, so that one
             // given the wrong kind of observation is never hidden.
+            (Criterion::Includes { values, .. }, Observation::Members { members, .. }) => {
+                values.iter().all(|x| members.contains(x))
+            }
+            (Criterion::Covers { low, high, .. }, Observation::Members { members, of }) => of
+                .iter()
+                .filter(|x| (*low..=*high).contains(*x))
+                .all(|x| members.contains(x)),
+            (Criterion::SameMembers { .. }, Observation::Members { members, of }) => {
+                members.iter().all(|x| of.contains(x)) && of.iter().all(|x| members.contains(x))
+            }
             (Criterion::Every { count, part }, o) => {
                 let each = every(part, o)?;
                 !each.is_empty()
@@ -407,6 +463,15 @@ pub enum Observation {
     /// One observation per part of a [`Criterion::All`] or [`Criterion::Any`], in order,
     /// or one per instance of a [`Criterion::Every`].
     Each(Vec<Observation>),
+    /// The points of a grid (the speeds of a table) at which something held, and the
+    /// grid, for [`Criterion::Includes`], [`Criterion::Covers`] and
+    /// [`Criterion::SameMembers`].
+    Members {
+        /// Where it held.
+        members: Vec<f64>,
+        /// The grid.
+        of: Vec<f64>,
+    },
 }
 
 /// A measurement: the observation the verdict is decided on and the "ours" column.
@@ -772,5 +837,55 @@ mod tests {
         // None observed shows nothing.
         assert_eq!(any_count.holds(&facts(&[])), Some(false));
         assert_eq!(any_count.holds(&Observation::Fact(true)), None);
+    }
+
+    #[test]
+    fn set_criteria_judge_the_grid_points_at_which_something_held() {
+        let grid = vec![2.0, 4.0, 8.0, 20.0, 30.0, 40.0, 100.0];
+        let at = |members: &[f64]| Observation::Members {
+            members: members.to_vec(),
+            of: grid.clone(),
+        };
+        let c = Criterion::Includes {
+            values: vec![20.0, 30.0, 40.0],
+            rule: "stable at {values} rad/s".into(),
+        };
+        assert_eq!(c.describe(), "stable at 20, 30 and 40 rad/s");
+        assert_eq!(c.holds(&at(&[20.0, 30.0, 40.0])), Some(true));
+        assert_eq!(c.holds(&at(&[20.0, 40.0, 100.0])), Some(false));
+        assert_eq!(c.holds(&Observation::Values(vec![20.0])), None);
+        let c = Criterion::Includes {
+            values: vec![8.0],
+            rule: "unstable at {values} rad/s".into(),
+        };
+        assert_eq!(c.describe(), "unstable at 8 rad/s");
+        let c = Criterion::Covers {
+            low: 4.0,
+            high: 40.0,
+            rule: "every table speed in {low}–{high} rad/s".into(),
+        };
+        assert_eq!(c.describe(), "every table speed in 4–40 rad/s");
+        // The band's ends are in it; points outside it do not matter.
+        assert_eq!(c.holds(&at(&[4.0, 8.0, 20.0, 30.0, 40.0])), Some(true));
+        assert_eq!(c.holds(&at(&[4.0, 8.0, 20.0, 30.0])), Some(false));
+        let sub = |members: &[f64], of: &[f64]| Observation::Members {
+            members: members.to_vec(),
+            of: of.to_vec(),
+        };
+        let all = Criterion::Covers {
+            low: f64::NEG_INFINITY,
+            high: f64::INFINITY,
+            rule: "at every speed K2 = 0 rejects".into(),
+        };
+        assert_eq!(all.describe(), "at every speed K2 = 0 rejects");
+        assert_eq!(all.holds(&sub(&[2.0, 4.0, 8.0], &[4.0, 8.0])), Some(true));
+        assert_eq!(all.holds(&sub(&[2.0, 4.0], &[4.0, 8.0])), Some(false));
+        let same = Criterion::SameMembers {
+            rule: "agrees".into(),
+        };
+        assert_eq!(same.holds(&sub(&[1.0, 2.0], &[2.0, 1.0])), Some(true));
+        assert_eq!(same.holds(&sub(&[1.0, 2.0], &[1.0])), Some(false));
+        assert_eq!(same.holds(&sub(&[1.0], &[1.0, 2.0])), Some(false));
+        assert_eq!(percent(0.001), "0.1 %");
     }
 }

@@ -132,26 +132,6 @@ pub(crate) struct Collector<'r> {
 }
 
 impl Collector<'_> {
-    /// Adds a claim whose verdict is `ok`.
-    pub(crate) fn claim(
-        &mut self,
-        source: &str,
-        statement: &str,
-        paper: &str,
-        ours: String,
-        criterion: &str,
-        ok: bool,
-    ) {
-        self.claims.push(Claim {
-            source: source.into(),
-            statement: statement.into(),
-            paper: paper.into(),
-            ours,
-            criterion: criterion.into(),
-            verdict: Verdict::from(ok),
-        });
-    }
-
     /// Draws `panels` into `file` in the report folder and links it; if it cannot be
     /// drawn, a note says so.
     pub(crate) fn figure(
@@ -220,18 +200,6 @@ pub(crate) fn completed_run<'r>(
         ));
     }
     Ok((s, r))
-}
-
-/// A claim that could not be measured.
-pub(crate) fn unmeasured(source: &str, statement: &str, paper: &str, why: String) -> Claim {
-    Claim {
-        source: source.to_owned(),
-        statement: statement.to_owned(),
-        paper: paper.to_owned(),
-        ours: "—".to_owned(),
-        criterion: "—".to_owned(),
-        verdict: Verdict::NotMeasured(why),
-    }
 }
 
 /// Every paper's sections, evaluated on `results`.

@@ -8,7 +8,8 @@
 //! or start conditions).
 
 use super::Collector as Ctx;
-use super::{Figure, Results, Section, figure_path, find_run, report_file, unmeasured};
+use super::{Figure, Measured, Results, Section, figure_path, find_run, report_file};
+use crate::claim::{ClaimSpec, Criterion, Measurement, Observation, percent};
 use eccentric::repetitive::{InnerLoop, IntervalModel, RepetitiveConfig};
 use eccentric_sim::controller::{Controller, Sample, Trigger};
 use eccentric_sim::design::k1::{ControlPenalty, design_k1};
@@ -47,10 +48,101 @@ pub(crate) const RUN_REVS: usize = 20;
 /// "Rejected": every later revolution's largest error at the samples below this fraction
 /// of the uncompensated error at that speed.
 const REJECTED: f64 = 0.01;
+/// "Reached" a new speed: the error at a sample within this fraction of it.
+const REACHED: f64 = 0.01;
+/// "Settled" after a start from rest: every later revolution's largest error at the
+/// samples below this fraction of the speed.
+const REST_SETTLED: f64 = 1e-3;
+/// "Settled" after a step: the error within this fraction of the step for good.
+const SETTLING: f64 = 0.02;
+/// The samples over which the linear design's growth a sample is averaged (Fig. 4).
+const GROWTH_SAMPLES: usize = 8;
+/// The speeds (rad/s) at which the paper finds the linear design unstable (Fig. 4) …
+const LINEAR_UNSTABLE: &[f64] = &[8.0];
+/// … and stable (Fig. 3, the levels of the Fig. 2 profile).
+const LINEAR_STABLE: &[f64] = &[20.0, 30.0, 40.0];
+/// The band of table speeds (rad/s) the nonlinear design must track from rest in: Fig. 5's
+/// 2 rad/s to Fig. 2's 40.
+const TRACK_BAND: [f64; 2] = [2.0, 40.0];
+/// The band of table speeds (rad/s) it is claimed to reject (21) in.
+const REJECT_BAND: [f64; 2] = [4.0, 40.0];
 
-/// [`REJECTED`] as the report's prose states it ("1 %").
-fn rejected_percent() -> String {
-    format!("{} %", 100.0 * REJECTED)
+/// `value ≤ limit` (on a [`Observation::Relative`], `≤ limit · |target|`), with `{high}`
+/// in `rule` where the limit is printed.
+fn at_most(limit: f64, rule: &'static str) -> Criterion {
+    Criterion::InRange {
+        low: f64::NEG_INFINITY,
+        high: limit,
+        rule: rule.into(),
+    }
+}
+
+/// `value < bound` (on a [`Observation::Relative`], `< bound · |target|`), with `{bound}`
+/// in `rule` where it is printed.
+fn below(bound: f64, rule: &'static str) -> Criterion {
+    Criterion::Below {
+        bound,
+        rule: rule.into(),
+    }
+}
+
+/// `value < target` on an [`Observation::Relative`] of two measured quantities (a cost
+/// against K2 = 0's, a speed against another design's): [`below`] with the target itself
+/// as the bound, nothing of its own to print.
+fn below_target(rule: &'static str) -> Criterion {
+    below(1.0, rule)
+}
+
+/// `value ≤ target` on an [`Observation::Relative`], as [`below_target`].
+fn at_most_target(rule: &'static str) -> Criterion {
+    at_most(1.0, rule)
+}
+
+/// `value > bound`, with `{bound}` in `rule` where it is printed.
+fn above(bound: f64, rule: &'static str) -> Criterion {
+    Criterion::Above {
+        bound,
+        rule: rule.into(),
+    }
+}
+
+/// A fact the measuring code looks for on the runs.
+fn seen(rule: &'static str) -> Criterion {
+    Criterion::Observed { rule: rule.into() }
+}
+
+/// `part` at each of the observations of an [`Observation::Each`] (every speed level,
+/// every transient), and at one at least.
+fn at_every(part: Criterion) -> Criterion {
+    Criterion::Every {
+        count: None,
+        part: Box::new(part),
+    }
+}
+
+/// A [`Criterion::All`].
+fn all_of(parts: Vec<Criterion>, joiner: &'static str) -> Criterion {
+    Criterion::All { parts, joiner }
+}
+
+/// A measurement of the parts of an [`all_of`], one observation each.
+fn observed(parts: Vec<Observation>, ours: String) -> Measured<Measurement> {
+    Ok(Measurement {
+        observation: Observation::Each(parts),
+        ours,
+    })
+}
+
+/// `specs`, none measured, for `why`.
+fn unmeasured_all(ctx: &mut Ctx<'_>, specs: impl IntoIterator<Item = ClaimSpec>, why: &str) {
+    for spec in specs {
+        ctx.claims.push(spec.judge(Err(why.to_owned())));
+    }
+}
+
+/// A speed in a statement: the scenario's, where it could be read.
+fn speed_text(w: Option<f64>) -> String {
+    w.map_or("the scenario's speed".into(), |w| format!("{w} rad/s"))
 }
 
 /// A constant command sampled by angle: the rotor held open loop by the torque `D ω`.
@@ -221,13 +313,13 @@ pub(crate) struct Cell {
     /// Largest |e| between the samples over the last revolution (rad/s).
     pub between: f64,
     /// Revolutions after the switch-in from which every revolution's error at the
-    /// samples is below 1 % of the uncompensated error.
+    /// samples is below [`REJECTED`] of the uncompensated error.
     pub revs_to_reject: Option<usize>,
     /// Largest |e| at the samples in the first revolution after the switch-in.
     pub first_rev: f64,
     /// Started from rest without disturbance: the revolution from which every later one
-    /// has its largest error at the samples below 0.1 % of the speed (`None`: never, or
-    /// the run stopped).
+    /// has its largest error at the samples below [`REST_SETTLED`] of the speed (`None`:
+    /// never, or the run stopped).
     pub from_rest: Option<usize>,
     /// Why the run from rest stopped, if it did.
     pub from_rest_stop: Option<StopReason>,
@@ -328,7 +420,7 @@ pub(crate) fn cell(
         .collect();
     let from_rest = if rest.stop.is_none() && rest_per.len() as f64 >= REST_REVS - 1.0 {
         (0..rest_per.len())
-            .find(|&n| rest_per[n..].iter().all(|&x| x < 1e-3 * speed))
+            .find(|&n| rest_per[n..].iter().all(|&x| x < REST_SETTLED * speed))
             .map(|n| n + 1)
     } else {
         None
@@ -453,14 +545,16 @@ pub(super) fn section(results: &Results) -> Section {
         results,
         claims: Vec::new(),
         figures: Vec::new(),
-        notes: vec![
-            "Δθ = 2π/L = 2π/36 = 0.1745 rad: the printed 0.008727 rad is not 2π/36 (docs/errata.md#rep-1); with the disturbance (21) of period 2π, L = 36 samples a revolution means 2π/36.".into(),
-            "Eq. (23) is implemented with the A the print drops: u_i = (ũ_i − e^{−10Δθ/ω_i} ω_i)/(1 − e^{−10Δθ/ω_i}), the instance of eq. (7) for A = −10, B = 10, Ψ = 1; the interval is predicted as Δθ/ω_i (eq. (23)'s approximation, `interval = \"held_speed\"`).".into(),
-            "λ is the one-sample delay (λ = z⁻¹). The outer loop is eq. (11) with N = λ, X = λ^{L−1}, Y' = 1, implemented as a disturbance observer d̂_i = ω_i − ũ_{i−1} and a memory m_i = m_{i−L} + (K1 r)_i − ω_{i−L+1}, ũ_i = m_i − (K2 d̂)_i, which is (11) exactly (tested against a polynomial implementation).".into(),
-            "The linear design of the paper's reference [1] is the same outer loop over eq. (7) with its factors frozen at the standard speed 20 rad/s: the ZOH model linearised at that speed.".into(),
-            "Samples land on their angles by event location in time (Newton on θ(t) − θ_k within an RK4 step); the plant is integrated with about 10 RK4 steps per angle interval, at most 1 ms each. A run stops when the shaft reverses or no sample comes for 1 s (assumption A3).".into(),
-            "Initial conditions are not given: the compensator fills its delay lines with the first measured speed, so a start at rest is a step of the reference. `rep-fig2`, `rep-fig3` and `rep-fig5` start the rotor at rest, `rep-fig4` and the table's disturbance runs at the speed (in equilibrium), so that they test the loop at that speed rather than a start-up; the table's column \"rest\" tests the start from rest separately. With eq. (23)'s interval Δθ/ω_i the start from rest does not follow λK1r (the first interval is far longer than Δθ/ω_0 predicts), and the memory replays that mismatch one revolution later: an echo that decays by one to two orders of magnitude a revolution (6 rad/s in the second revolution of `rep-fig2`).".into(),
-        ],
+        notes: [
+            include_str!("../notes/repetitive/01-sample-angle.md"),
+            include_str!("../notes/repetitive/02-inner-loop.md"),
+            include_str!("../notes/repetitive/03-outer-loop.md"),
+            include_str!("../notes/repetitive/04-linear-design.md"),
+            include_str!("../notes/repetitive/05-angle-sampling.md"),
+            include_str!("../notes/repetitive/06-initial-conditions.md"),
+        ]
+        .map(|n| n.trim_end().to_owned())
+        .into(),
     };
     design_claims(&mut ctx);
     fig2_claims(&mut ctx);
@@ -478,11 +572,60 @@ pub(super) fn section(results: &Results) -> Section {
     }
 }
 
+/// The claims of Sections 3.2.1–3.2.2 (and one beyond them), declared once.
+fn design_specs() -> [ClaimSpec; 3] {
+    [
+        ClaimSpec {
+            source: "Sec. 3.2.1, eqs. (12)–(15)".into(),
+            statement: "K1 = 1 + (1 − λ)K̄1 with K̄1 of degree q = 11 minimising J1 for ρ = 1 \
+                        meets the ripple-free conditions"
+                .into(),
+            paper: "finite error and control sequences for a step (no coefficients printed)".into(),
+            criterion: all_of(
+                vec![
+                    at_most(1e-8, "error zero (≤ {high:e} rad/s) from sample q + 2 on"),
+                    at_most(1e-8, "ũ constant (≤ {high:e}) from q + 1 on"),
+                ],
+                " and ",
+            ),
+        },
+        ClaimSpec {
+            source: "Sec. 3.2.2, eq. (19); Sec. 4".into(),
+            statement: "with W̃ = 1, min ‖W̃(1 − λK2)‖∞ over stable K2 is 1, at K2 = 0".into(),
+            paper: "W̃ = 1 used (value not printed; 1 by the maximum modulus principle, \
+                    docs/errata.md#rep-4)"
+                .into(),
+            criterion: all_of(
+                vec![
+                    at_most(1e-6, "|value − 1| ≤ {high:e}"),
+                    at_most(1e-6, "every |c_k| ≤ {high:e}"),
+                ],
+                " and ",
+            ),
+        },
+        ClaimSpec {
+            source: "beyond the paper: eq. (19) with a low-pass W̃".into(),
+            statement: "a low-pass W̃ = (1 − a)/(1 − aλ) gives a K2 that beats K2 = 0 on J2, \
+                        with feedback within the revolution"
+                .into(),
+            paper: "only W̃ = 1 is used".into(),
+            criterion: all_of(
+                vec![
+                    below_target("J2 below K2 = 0's"),
+                    at_most(
+                        1e-4,
+                        "within {high:e} of the analytic optimum |W̃(λ = 0)| = 1 − a",
+                    ),
+                ],
+                " and ",
+            ),
+        },
+    ]
+}
+
 /// Sections 3.2.1–3.2.2: the K1 and K2 designs of the scenarios.
 fn design_claims(ctx: &mut Ctx<'_>) {
-    let src = "Sec. 3.2.1, eqs. (12)–(15)";
-    let st = "K1 = 1 + (1 − λ)K̄1 with K̄1 of degree q = 11 minimising J1 for ρ = 1 meets the ripple-free conditions";
-    let pa = "finite error and control sequences for a step (no coefficients printed)";
+    let [k1_spec, k2_spec, lowpass_spec] = design_specs();
     let result = (|| -> Result<_, String> {
         let (res, _) = find_run(ctx.results, FIG2, "nonlinear")?;
         let spec = res
@@ -527,82 +670,96 @@ fn design_claims(ctx: &mut Ctx<'_>) {
             .fold(0.0f64, |m, (a, b)| m.max((a - 10.0 * b).abs()));
         Ok((k1, err_after, ut_moves, e_matches, q))
     })();
-    match result {
-        Err(why) => ctx.claims.push(unmeasured(src, st, pa, why)),
-        Ok((k1, err_after, ut_moves, e_matches, q)) => {
-            let printed = design_k1(q, 1.0, ControlPenalty::Printed).ok();
-            ctx.claim(
-                src,
-                st,
-                pa,
-                format!(
-                    "K̄1 = [{}], J1 = {:.4}; K1(1) = {:.1e} − 1 … = 1; simulated step 10 → 20 rad/s (exact-interval loop, no disturbance): error samples = 10·(1 − λK̄1) to {:.1e}, |e| after q + 2 = {} samples ≤ {:.1e} rad/s, ũ constant after q + 1 samples to {:.1e} rad/s",
-                    k1.k1_bar.iter().map(|k| format!("{k:.4}")).collect::<Vec<_>>().join(", "),
-                    k1.cost,
-                    k1.k1.iter().sum::<f64>() - 1.0,
-                    e_matches,
-                    q + 2,
-                    err_after,
-                    ut_moves
-                ),
-                "error zero (≤ 1e-8 rad/s) from sample q + 2 on and ũ constant (≤ 1e-8) from q + 1 on",
-                err_after <= 1e-8 && ut_moves <= 1e-8,
-            );
-            ctx.notes.push(format!(
-                "Eq. (14) prints Δũ = 1 − λ + (1 − λ)²K̄1 = (1 − λ)K1; on the linearised plant ũ = K1 r, so for a step Δũ = (1 − λ)ũ = K1 = 1 + (1 − λ)K̄1. We read J1 (15) as penalising the step-response error samples e_i and the command increments Δũ_i = coefficients of K1 (`k1_penalty = \"step_increments\"`, used throughout). The printed form penalises the differences of those increments: for ρ = 1, q = 11 it gives K̄1 = [{}] (J1 = {:.4}) instead. With ρ = 1 the derived design's first command step is K1(0) = 1 + k̄0 = {:.4} of the reference step.",
-                printed
-                    .as_ref()
-                    .map(|p| p.k1_bar.iter().map(|k| format!("{k:.4}")).collect::<Vec<_>>().join(", "))
-                    .unwrap_or_default(),
-                printed.as_ref().map_or(f64::NAN, |p| p.cost),
-                k1.k1[0]
-            ));
+    let measured = result.map(|(k1, err_after, ut_moves, e_matches, q)| {
+        let printed = design_k1(q, 1.0, ControlPenalty::Printed).ok();
+        ctx.notes.push(format!(
+            "Eq. (14) prints Δũ = 1 − λ + (1 − λ)²K̄1 = (1 − λ)K1; on the linearised plant \
+             ũ = K1 r, so for a step Δũ = (1 − λ)ũ = K1 = 1 + (1 − λ)K̄1. We read J1 (15) as \
+             penalising the step-response error samples e_i and the command increments \
+             Δũ_i = coefficients of K1 (`k1_penalty = \"step_increments\"`, used \
+             throughout). The printed form penalises the differences of those increments: \
+             for ρ = 1, q = 11 it gives K̄1 = [{}] (J1 = {:.4}) instead. With ρ = 1 the \
+             derived design's first command step is K1(0) = 1 + k̄0 = {:.4} of the reference \
+             step.",
+            printed
+                .as_ref()
+                .map(|p| p
+                    .k1_bar
+                    .iter()
+                    .map(|k| format!("{k:.4}"))
+                    .collect::<Vec<_>>()
+                    .join(", "))
+                .unwrap_or_default(),
+            printed.as_ref().map_or(f64::NAN, |p| p.cost),
+            k1.k1[0]
+        ));
+        Measurement {
+            observation: Observation::Each(vec![
+                Observation::Value(err_after),
+                Observation::Value(ut_moves),
+            ]),
+            ours: format!(
+                "K̄1 = [{}], J1 = {:.4}; K1(1) = {:.1e} − 1 … = 1; simulated step 10 → 20 rad/s \
+                 (exact-interval loop, no disturbance): error samples = 10·(1 − λK̄1) to \
+                 {:.1e}, |e| after q + 2 = {} samples ≤ {:.1e} rad/s, ũ constant after q + 1 \
+                 samples to {:.1e} rad/s",
+                k1.k1_bar
+                    .iter()
+                    .map(|k| format!("{k:.4}"))
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                k1.cost,
+                k1.k1.iter().sum::<f64>() - 1.0,
+                e_matches,
+                q + 2,
+                err_after,
+                ut_moves
+            ),
         }
-    }
+    });
+    ctx.claims.push(k1_spec.judge(measured));
 
     // K2 with W̃ = 1.
-    let src = "Sec. 3.2.2, eq. (19); Sec. 4";
-    let st = "with W̃ = 1, min ‖W̃(1 − λK2)‖∞ over stable K2 is 1, at K2 = 0";
-    let pa =
-        "W̃ = 1 used (value not printed; 1 by the maximum modulus principle, docs/errata.md#rep-4)";
-    match find_run(ctx.results, FIG2, "nonlinear").and_then(|(res, _)| {
-        let c = res
-            .scenario
-            .controller("nonlinear")
-            .ok_or("no controller")?;
-        match &c.kind {
-            ControllerKind::Repetitive { design, config, .. } => Ok((
-                design.k2.clone().ok_or("K2 was given, not designed")?,
-                config.params().k2.clone(),
-            )),
-            _ => Err("not repetitive".to_string()),
-        }
-    }) {
-        Err(why) => ctx.claims.push(unmeasured(src, st, pa, why)),
-        Ok((d, used)) => {
+    let measured = find_run(ctx.results, FIG2, "nonlinear")
+        .and_then(|(res, _)| {
+            let c = res
+                .scenario
+                .controller("nonlinear")
+                .ok_or("no controller")?;
+            match &c.kind {
+                ControllerKind::Repetitive { design, config, .. } => Ok((
+                    design.k2.clone().ok_or("K2 was given, not designed")?,
+                    config.params().k2.clone(),
+                )),
+                _ => Err("not repetitive".to_string()),
+            }
+        })
+        .and_then(|(d, used)| {
             let largest = d.k2.iter().fold(0.0f64, |m, c| m.max(c.abs()));
-            ctx.claim(
-                src,
-                st,
-                pa,
+            observed(
+                vec![
+                    Observation::Value((d.value_fine - 1.0).abs()),
+                    Observation::Value(largest),
+                ],
                 format!(
-                    "SOCP (Clarabel, FIR order {}, {} iterations): value {:.9} on the grid, {:.9} on a grid 8× finer; largest |c_k| = {largest:.1e} (the compensator uses K2 = {})",
+                    "SOCP (Clarabel, FIR order {}, {} iterations): value {:.9} on the grid, \
+                     {:.9} on a grid 8× finer; largest |c_k| = {largest:.1e} (the compensator \
+                     uses K2 = {})",
                     d.k2.len() - 1,
                     d.iterations,
                     d.value,
                     d.value_fine,
-                    if used.is_empty() { "0".to_string() } else { format!("{used:?}") }
+                    if used.is_empty() {
+                        "0".to_string()
+                    } else {
+                        format!("{used:?}")
+                    }
                 ),
-                "|value − 1| ≤ 1e-6 and every |c_k| ≤ 1e-6",
-                (d.value_fine - 1.0).abs() <= 1e-6 && largest <= 1e-6,
-            );
-        }
-    }
+            )
+        });
+    ctx.claims.push(k2_spec.judge(measured));
 
     // K2 with a low-pass W̃ (rep-fig5, `nonlinear_k2`), and its sensitivity.
-    let src = "beyond the paper: eq. (19) with a low-pass W̃";
-    let st = "a low-pass W̃ = (1 − a)/(1 − aλ) gives a K2 that beats K2 = 0 on J2, with feedback within the revolution";
-    let pa = "only W̃ = 1 is used";
     match find_run(ctx.results, FIG5, "nonlinear_k2").and_then(|(res, _)| {
         let c = res
             .scenario
@@ -618,7 +775,7 @@ fn design_claims(ctx: &mut Ctx<'_>) {
             _ => Err("not repetitive".to_string()),
         }
     }) {
-        Err(why) => ctx.claims.push(unmeasured(src, st, pa, why)),
+        Err(why) => ctx.claims.push(lowpass_spec.judge(Err(why))),
         Ok((d, w, k2, l)) => {
             let w0 = w.at(0.0).norm();
             let lambda0 = w.num[0] / w.den[0];
@@ -636,21 +793,35 @@ fn design_claims(ctx: &mut Ctx<'_>) {
             };
             let (a05, b05) = mid(0.5);
             let (a15, b15) = mid(1.5);
-            ctx.claim(
-                src,
-                st,
-                pa,
+            let measured = observed(
+                vec![
+                    Observation::Relative {
+                        value: d.value_fine,
+                        target: d.baseline,
+                    },
+                    Observation::Value((d.value_fine - lambda0).abs()),
+                ],
                 format!(
-                    "weight pole a = {:.2} (W̃(1) = {w0:.3}, W̃(0) = {lambda0:.3}); K2 = [{}]; J2 = {:.5} (K2 = 0: {:.5}); |S| between harmonics 0 and 1 (order 0.5): {:.3} vs {:.3} with K2 = 0, at order 1.5: {:.3} vs {:.3}; peak |S| {:.2} vs {:.2} (the price, at high orders)",
+                    "weight pole a = {:.2} (W̃(1) = {w0:.3}, W̃(0) = {lambda0:.3}); K2 = [{}]; \
+                     J2 = {:.5} (K2 = 0: {:.5}); |S| between harmonics 0 and 1 (order 0.5): \
+                     {:.3} vs {:.3} with K2 = 0, at order 1.5: {:.3} vs {:.3}; peak |S| {:.2} vs \
+                     {:.2} (the price, at high orders)",
                     w.den.get(1).map_or(0.0, |x| -x),
-                    k2.iter().map(|c| format!("{c:.5}")).collect::<Vec<_>>().join(", "),
+                    k2.iter()
+                        .map(|c| format!("{c:.5}"))
+                        .collect::<Vec<_>>()
+                        .join(", "),
                     d.value_fine,
                     d.baseline,
-                    b05, a05, b15, a15, peak1, peak0
+                    b05,
+                    a05,
+                    b15,
+                    a15,
+                    peak1,
+                    peak0
                 ),
-                "J2 below K2 = 0's and within 1e-4 of the analytic optimum |W̃(λ = 0)| = 1 − a",
-                d.value_fine < d.baseline && (d.value_fine - lambda0).abs() <= 1e-4,
             );
+            ctx.claims.push(lowpass_spec.judge(measured));
             let orders: Vec<f64> = phis.iter().map(|p| p * l as f64 / TAU).collect();
             let weighted: Vec<f64> = phis
                 .iter()
@@ -731,9 +902,83 @@ struct Level {
     last: Range<usize>,
 }
 
+/// The Fig. 2 claims that do not depend on the speed levels, declared once: the start-up,
+/// the ripple between the samples and the one-revolution delay.
+fn fig2_specs() -> [ClaimSpec; 3] {
+    [
+        ClaimSpec {
+            source: "Sec. 4, Fig. 2".into(),
+            statement: "the speed is raised from 0 to 20 rad/s".into(),
+            paper: "reaches 20 rad/s (nonlinear design: smaller overshoot, shorter response than \
+                    the linear one)"
+                .into(),
+            criterion: all_of(
+                vec![
+                    at_most(REACHED, "within {high:%} % inside the first revolution"),
+                    at_most(1e-9, "|e| ≤ {high:e} rad/s before the switch-in"),
+                ],
+                ", and ",
+            ),
+        },
+        ClaimSpec {
+            source: "Sec. 4, Fig. 2 (beyond the figure)".into(),
+            statement: "the ripple between the samples remains: a command held over Δθ cannot \
+                        follow the disturbance inside the interval"
+                .into(),
+            paper: "not discussed (the paper plots the samples)".into(),
+            criterion: all_of(
+                vec![
+                    at_every(above(
+                        100.0,
+                        "between-sample ripple > {bound}× the residual at the samples",
+                    )),
+                    at_every(below(0.2, "within {bound:%} % of the parabola estimate")),
+                    at_every(below_target("below the uncompensated ripple")),
+                ],
+                ", ",
+            ),
+        },
+        ClaimSpec {
+            source: "Sec. 3.2, eq. (11) with K2 = 0".into(),
+            statement: "with K2 = 0 the loop corrects a disturbance only one revolution later"
+                .into(),
+            paper: "C2 = λ^{L−1}/(1 − λ^L): the speed reaches ũ after L − 1 samples".into(),
+            criterion: all_of(
+                vec![
+                    at_most(1e-12, "ũ unchanged (≤ {high:e}) for L − 1 samples"),
+                    above(1e-6, "then changed (> {bound:e})"),
+                ],
+                ", ",
+            ),
+        },
+    ]
+}
+
+/// The Fig. 2 claim of one speed level (`None`: of every level, where none could be
+/// measured).
+fn level_spec(w: Option<f64>) -> ClaimSpec {
+    ClaimSpec {
+        source: "Sec. 4, Fig. 2".into(),
+        statement: format!(
+            "the disturbance (21) is rejected at {}",
+            w.map_or("each speed".into(), |w| format!("{w} rad/s"))
+        )
+        .into(),
+        paper: "rejected at each speed (figure)".into(),
+        criterion: all_of(
+            vec![below(
+                REJECTED,
+                "after two revolutions below {bound:%} % of the uncompensated error at that speed",
+            )],
+            "",
+        ),
+    }
+}
+
 /// Fig. 2: the nonlinear design from rest to 20 rad/s, the disturbance switched in, 30
 /// and 40 rad/s.
 fn fig2_claims(ctx: &mut Ctx<'_>) {
+    let [startup_spec, ripple_spec, delay_spec] = fig2_specs();
     let result = (|| -> Result<_, String> {
         let (res, run) = find_run(ctx.results, FIG2, "nonlinear")?;
         if let Some(stop) = &run.result.stop {
@@ -749,6 +994,7 @@ fn fig2_claims(ctx: &mut Ctx<'_>) {
             .ok_or("no controller `nonlinear`")?;
         let config = repetitive_config(spec)?;
         let angle = config.params().sample_angle;
+        let l = config.period_samples();
         let Disturbance::SwitchedPosition { start, .. } = &plant.input_disturbance else {
             return Err("the disturbance is not switched in at a time".into());
         };
@@ -768,17 +1014,16 @@ fn fig2_claims(ctx: &mut Ctx<'_>) {
             return Err("the dense re-run differs from the scenario's run".into());
         }
         let dense = dense.ok_or("no dense trace")?;
-        Ok((res, run, plant, angle, *start, series, dense))
+        Ok((res, run, plant, angle, l, *start, series, dense))
     })();
-    let (res, run, plant, angle, t_on, series, dense) = match result {
+    let (res, run, plant, angle, l, t_on, series, dense) = match result {
         Ok(v) => v,
         Err(why) => {
-            ctx.claims.push(unmeasured(
-                "Sec. 4, Fig. 2",
-                "the disturbance is rejected at 20, 30 and 40 rad/s",
-                "rejected at each speed",
-                why,
-            ));
+            unmeasured_all(
+                ctx,
+                [startup_spec, level_spec(None), ripple_spec, delay_spec],
+                &why,
+            );
             return;
         }
     };
@@ -787,7 +1032,10 @@ fn fig2_claims(ctx: &mut Ctx<'_>) {
     let t = trace.t();
     let e = trace.column("error").unwrap_or(&[]);
     ctx.figures.push(Figure {
-        caption: "Fig. 2 reproduced (`rep-fig2`, one point per angle sample): speed from rest to 20 rad/s, the disturbance (21) from t = 3 s, steps to 30 and 40 rad/s; the error; the disturbance; the commands u and ũ".into(),
+        caption: "Fig. 2 reproduced (`rep-fig2`, one point per angle sample): speed from rest \
+                  to 20 rad/s, the disturbance (21) from t = 3 s, steps to 30 and 40 rad/s; the \
+                  error; the disturbance; the commands u and ũ"
+            .into(),
         path: figure_path(res, "nonlinear.png"),
     });
 
@@ -799,23 +1047,36 @@ fn fig2_claims(ctx: &mut Ctx<'_>) {
     let r0 = levels(&s.reference, s.simulation.duration)
         .first()
         .map_or(f64::NAN, |l| l.2);
-    let reach = e.iter().position(|x| x.abs() <= 0.01 * r0);
+    let reach = e.iter().position(|x| x.abs() <= REACHED * r0);
+    // The closest the first revolution's samples come to the level: within the band at
+    // one of them is reaching it inside the first revolution.
+    let closest = e.iter().take(l).fold(f64::INFINITY, |m, x| m.min(x.abs()));
     let steady = before.map_or(f64::NAN, |r| max_abs(e, r));
-    ctx.claim(
-        "Sec. 4, Fig. 2",
-        "the speed is raised from 0 to 20 rad/s",
-        "reaches 20 rad/s (nonlinear design: smaller overshoot, shorter response than the linear one)",
+    let startup = observed(
+        vec![
+            Observation::Relative {
+                value: closest,
+                target: r0,
+            },
+            Observation::Value(steady),
+        ],
         format!(
-            "within 1 % of {r0} rad/s at sample {} (t = {:.3} s, {:.2} rad into the first of {} revolutions before the switch-in); max |e| over the last revolution before it: {}",
+            "within {} of {r0} rad/s at sample {} (t = {:.3} s, {:.2} rad into the first of {} \
+             revolutions before the switch-in); max |e| over the last revolution before it: {}",
+            percent(REACHED),
             reach.map_or("—".into(), |i| i.to_string()),
             reach.map_or(f64::NAN, |i| t[i]),
-            reach.map_or(f64::NAN, |i| trace.column("position").map_or(f64::NAN, |x| x[i])),
-            revs0.iter().filter(|r| t[r.end.min(t.len() - 1)] <= t_on).count(),
+            reach.map_or(f64::NAN, |i| trace
+                .column("position")
+                .map_or(f64::NAN, |x| x[i])),
+            revs0
+                .iter()
+                .filter(|r| t[r.end.min(t.len() - 1)] <= t_on)
+                .count(),
             sci(steady)
         ),
-        "within 1 % inside the first revolution, and |e| ≤ 1e-9 rad/s before the switch-in",
-        reach.is_some_and(|i| i < 36) && steady <= 1e-9,
     );
+    ctx.claims.push(startup_spec.judge(startup));
 
     // Each level: the residual after two revolutions, and between the samples.
     let mut level_rows = Vec::new();
@@ -850,12 +1111,8 @@ fn fig2_claims(ctx: &mut Ctx<'_>) {
         });
     }
     if level_rows.is_empty() {
-        ctx.claims.push(unmeasured(
-            "Sec. 4, Fig. 2",
-            "the disturbance (21) is rejected at each speed",
-            "rejected at each speed (figure)",
-            "no speed level lasts three revolutions after the switch-in".into(),
-        ));
+        let why = "no speed level lasts three revolutions after the switch-in";
+        unmeasured_all(ctx, [level_spec(None), ripple_spec.clone()], why);
     }
     for Level {
         w,
@@ -866,37 +1123,36 @@ fn fig2_claims(ctx: &mut Ctx<'_>) {
         ..
     } in &level_rows
     {
-        let Some((u_s, _)) = unc else {
-            ctx.claims.push(unmeasured(
-                "Sec. 4, Fig. 2",
-                &format!("the disturbance is rejected at {w} rad/s"),
-                "rejected",
-                "the uncompensated rotor stalls at this speed".into(),
-            ));
-            continue;
+        let measured = match unc {
+            None => Err("the uncompensated rotor stalls at this speed".into()),
+            Some((u_s, _)) => {
+                let ratio = residual / u_s;
+                observed(
+                    vec![Observation::Value(ratio)],
+                    format!(
+                        "from t = {start:.2} s: max |e| at the samples per revolution {}; after \
+                         two revolutions {} rad/s = {:.1e} of the uncompensated {:.3} rad/s \
+                         (rotor held by D ω, at the samples)",
+                        per_rev
+                            .iter()
+                            .take(5)
+                            .map(|x| sci(*x))
+                            .collect::<Vec<_>>()
+                            .join(", "),
+                        sci(*residual),
+                        ratio,
+                        u_s
+                    ),
+                )
+            }
         };
-        let ratio = residual / u_s;
-        ctx.claim(
-            "Sec. 4, Fig. 2",
-            &format!("the disturbance (21) is rejected at {w} rad/s"),
-            "rejected at each speed (figure)",
-            format!(
-                "from t = {start:.2} s: max |e| at the samples per revolution {}; after two revolutions {} rad/s = {:.1e} of the uncompensated {:.3} rad/s (rotor held by D ω, at the samples)",
-                per_rev.iter().take(5).map(|x| sci(*x)).collect::<Vec<_>>().join(", "),
-                sci(*residual),
-                ratio,
-                u_s
-            ),
-            &format!(
-                "after two revolutions below {} of the uncompensated error at that speed",
-                rejected_percent()
-            ),
-            ratio < REJECTED,
-        );
+        ctx.claims.push(level_spec(Some(*w)).judge(measured));
     }
     // Between the samples.
     if !level_rows.is_empty() {
-        let mut ok = true;
+        let mut over_residual = Vec::new();
+        let mut from_estimate = Vec::new();
+        let mut under_uncompensated = Vec::new();
         let mut parts = Vec::new();
         for Level {
             w,
@@ -908,24 +1164,34 @@ fn fig2_claims(ctx: &mut Ctx<'_>) {
         {
             let est = between_estimate(plant, &series, angle, *w);
             let u_b = unc.map_or(f64::NAN, |u| u.1);
-            ok &=
-                *between > 100.0 * last_at && (*between / est - 1.0).abs() < 0.2 && *between < u_b;
+            over_residual.push(Observation::Relative {
+                value: *between,
+                target: *last_at,
+            });
+            from_estimate.push(Observation::Value((*between / est - 1.0).abs()));
+            under_uncompensated.push(Observation::Relative {
+                value: *between,
+                target: u_b,
+            });
             parts.push(format!(
-                "{w} rad/s, last revolution of the level: {} rad/s between the samples (estimate (B_v/J)·max|v1'|·Δθ²/(8ω) = {}; uncompensated {:.3}) vs {} at the samples",
+                "{w} rad/s, last revolution of the level: {} rad/s between the samples \
+                 (estimate (B_v/J)·max|v1'|·Δθ²/(8ω) = {}; uncompensated {:.3}) vs {} at the \
+                 samples",
                 sci(*between),
                 sci(est),
                 u_b,
                 sci(*last_at)
             ));
         }
-        ctx.claim(
-            "Sec. 4, Fig. 2 (beyond the figure)",
-            "the ripple between the samples remains: a command held over Δθ cannot follow the disturbance inside the interval",
-            "not discussed (the paper plots the samples)",
+        let measured = observed(
+            vec![
+                Observation::Each(over_residual),
+                Observation::Each(from_estimate),
+                Observation::Each(under_uncompensated),
+            ],
             parts.join("; "),
-            "between-sample ripple > 100× the residual at the samples, within 20 % of the parabola estimate, below the uncompensated ripple",
-            ok,
         );
+        ctx.claims.push(ripple_spec.judge(measured));
         // Figure: error per revolution, and one revolution of the dense trace per level.
         let mut rev_series = Vec::new();
         let mut dense_series = Vec::new();
@@ -949,7 +1215,7 @@ fn fig2_claims(ctx: &mut Ctx<'_>) {
                     .zip(ed)
                     .zip(xd)
                     .filter(|((tt, _), _)| **tt >= ta && **tt < tb)
-                    .map(|((_, e), x)| (x.rem_euclid(TAU) * 36.0 / TAU, *e))
+                    .map(|((_, e), x)| (x.rem_euclid(TAU) * l as f64 / TAU, *e))
                     .collect();
                 pts.sort_by(|a, b| a.0.total_cmp(&b.0));
                 dense_series.push(Series {
@@ -987,13 +1253,10 @@ fn fig2_claims(ctx: &mut Ctx<'_>) {
     }
 
     // "One revolution later": ũ does not move for L − 1 samples after the disturbance.
-    if let (Some(ut), Some(config)) = (
-        trace.column("u_tilde"),
-        s.controller("nonlinear")
-            .and_then(|c| repetitive_config(c).ok()),
-    ) {
-        let l = config.period_samples();
-        if let Some(first) = t.iter().position(|&tt| tt > t_on) {
+    let first = t.iter().position(|&tt| tt > t_on);
+    let measured = match (trace.column("u_tilde"), first) {
+        (None, _) => Err("the trace has no column `u_tilde`".into()),
+        (Some(ut), Some(first)) if first > 0 => {
             let still = ut[first..(first + l - 1).min(ut.len())]
                 .iter()
                 .fold(0.0f64, |m, x| m.max((x - ut[first - 1]).abs()));
@@ -1001,29 +1264,30 @@ fn fig2_claims(ctx: &mut Ctx<'_>) {
                 .get(first + l - 1)
                 .map_or(f64::NAN, |x| (x - ut[first - 1]).abs());
             let e_first = e[first.min(e.len() - 1)];
-            ctx.claim(
-                "Sec. 3.2, eq. (11) with K2 = 0",
-                "with K2 = 0 the loop corrects a disturbance only one revolution later",
-                "C2 = λ^{L−1}/(1 − λ^L): the speed reaches ũ after L − 1 samples",
+            observed(
+                vec![Observation::Value(still), Observation::Value(moved)],
                 format!(
-                    "Fig. 2 run: first disturbed sample at t = {:.4} s (e = {:.3} rad/s); ũ stays within {:.1e} rad/s of its value for the next L − 1 = {} samples and moves by {:.3} rad/s at sample L (the inner loop alone acts meanwhile: it keeps the error at one interval's equivalent disturbance)",
+                    "Fig. 2 run: first disturbed sample at t = {:.4} s (e = {:.3} rad/s); ũ stays \
+                     within {:.1e} rad/s of its value for the next L − 1 = {} samples and moves \
+                     by {:.3} rad/s at sample L (the inner loop alone acts meanwhile: it keeps \
+                     the error at one interval's equivalent disturbance)",
                     t[first],
                     e_first,
                     still,
                     l - 1,
                     moved
                 ),
-                "ũ unchanged (≤ 1e-12) for L − 1 samples, then changed (> 1e-6)",
-                still <= 1e-12 && moved > 1e-6,
-            );
+            )
         }
-    }
+        (Some(_), _) => Err("no sample after the switch-in, or none before it".into()),
+    };
+    ctx.claims.push(delay_spec.judge(measured));
 }
 
 /// The transients of a run over a steps reference, from rest or a flying start: for the
 /// start-up to the first level (ended at `t_on`, when the disturbance comes) and each
 /// later step, `(from, to, overshoot beyond the new level in the step's direction,
-/// settling time to |e| ≤ 2 % of the step for good)`.
+/// settling time to |e| ≤ [`SETTLING`] of the step for good)`.
 fn step_response(
     trace: &TimeResponse,
     reference: &Reference,
@@ -1047,7 +1311,7 @@ fn step_response(
     segments
         .into_iter()
         .map(|(from, to, t0, t1)| {
-            let band = 0.02 * (to - from).abs();
+            let band = SETTLING * (to - from).abs();
             let dir = (to - from).signum();
             let idx: Vec<usize> = (0..t.len()).filter(|&i| t[i] >= t0 && t[i] < t1).collect();
             let over = idx.iter().fold(0.0f64, |m, &i| m.max(dir * (w[i] - to)));
@@ -1063,16 +1327,90 @@ fn step_text(a: &[(f64, f64, f64, f64)], b: &[(f64, f64, f64, f64)]) -> String {
         .zip(b)
         .map(|(x, y)| {
             format!(
-                "{} → {} rad/s: overshoot {:.3} (linear) vs {:.3} (nonlinear) rad/s, settling to 2 % of the step {:.3} s vs {:.3} s",
-                x.0, x.1, x.2, y.2, x.3, y.3
+                "{} → {} rad/s: overshoot {:.3} (linear) vs {:.3} (nonlinear) rad/s, settling \
+                 to {} of the step {:.3} s vs {:.3} s",
+                x.0,
+                x.1,
+                x.2,
+                y.2,
+                percent(SETTLING),
+                x.3,
+                y.3
             )
         })
         .collect::<Vec<_>>()
         .join("; ")
 }
 
+/// The transients of two runs compared, for an [`at_every`] [`at_most_target`]: each
+/// overshoot and settling time of `b` against `a`'s.
+fn transients(a: &[(f64, f64, f64, f64)], b: &[(f64, f64, f64, f64)]) -> Observation {
+    Observation::Each(
+        a.iter()
+            .zip(b)
+            .flat_map(|(x, y)| {
+                [
+                    Observation::Relative {
+                        value: y.2,
+                        target: x.2,
+                    },
+                    Observation::Relative {
+                        value: y.3,
+                        target: x.3,
+                    },
+                ]
+            })
+            .collect(),
+    )
+}
+
+/// The Fig. 3 claims, declared once.
+fn fig3_specs() -> [ClaimSpec; 4] {
+    let not_above = |text| all_of(vec![at_every(at_most_target(text))], "");
+    let nonlinear = "nonlinear overshoot and settling time not above the linear design's at \
+                     every transient";
+    [
+        ClaimSpec {
+            source: "Sec. 4, Fig. 3".into(),
+            statement: "the linear design runs the Fig. 2 profile from rest".into(),
+            paper: "Fig. 3 shows its response (the figure itself is not in our copy)".into(),
+            criterion: all_of(vec![seen("the run completes")], ""),
+        },
+        ClaimSpec {
+            source: "Sec. 4, Figs. 2–3".into(),
+            statement: "the nonlinear design has smaller overshoots and a shorter response time \
+                        than the linear design (with the disturbance, as in the figures)"
+                .into(),
+            paper: "\"both smaller overshoots during the transient response and also a shorter \
+                    response time\""
+                .into(),
+            criterion: not_above(nonlinear),
+        },
+        ClaimSpec {
+            source: "Sec. 4, Figs. 2–3 (without the disturbance)".into(),
+            statement: "the same comparison with the disturbance removed: the designs' own \
+                        transients"
+                .into(),
+            paper: "—".into(),
+            criterion: not_above(nonlinear),
+        },
+        ClaimSpec {
+            source: "Sec. 4, Figs. 2–3 (exact interval, beyond the paper)".into(),
+            statement: "the nonlinear design with the exact interval model in place of eq. \
+                        (23)'s Δθ/ω_i has smaller overshoots and a shorter response time than \
+                        the linear design (with the disturbance)"
+                .into(),
+            paper: "—".into(),
+            criterion: not_above(
+                "overshoot and settling time not above the linear design's at every transient",
+            ),
+        },
+    ]
+}
+
 /// Fig. 3: the linear design on the Fig. 2 profile, against the nonlinear.
 fn fig3_claims(ctx: &mut Ctx<'_>) {
+    let [runs_spec, disturbed_spec, undisturbed_spec, exact_spec] = fig3_specs();
     let result = (|| -> Result<_, String> {
         let (res, lin) = find_run(ctx.results, FIG3, "linear")?;
         let (_, nl) = find_run(ctx.results, FIG3, "nonlinear")?;
@@ -1086,12 +1424,11 @@ fn fig3_claims(ctx: &mut Ctx<'_>) {
     let (res, lin, nl, plant, t_on) = match result {
         Ok(v) => v,
         Err(why) => {
-            ctx.claims.push(unmeasured(
-                "Sec. 4, Fig. 3",
-                "the nonlinear design has smaller overshoots and a shorter response time than the linear one",
-                "Fig. 3 vs Fig. 2",
-                why,
-            ));
+            unmeasured_all(
+                ctx,
+                [runs_spec, disturbed_spec, undisturbed_spec, exact_spec],
+                &why,
+            );
             return;
         }
     };
@@ -1101,83 +1438,124 @@ fn fig3_claims(ctx: &mut Ctx<'_>) {
         .trace
         .column("u")
         .and_then(|u| u.first().copied());
-    ctx.claim(
-        "Sec. 4, Fig. 3",
-        "the linear design runs the Fig. 2 profile from rest",
-        "Fig. 3 shows its response (the figure itself is not in our copy)",
+    let runs = observed(
+        vec![Observation::Fact(lin.result.stop.is_none())],
         match &lin.result.stop {
             Some(stop) => format!("stops at t = {:.4} s: {}", stop.t, stop.reason),
             None => format!(
-                "completes; its first command is {:.1} N m: the frozen factors give u = (ũ − e^{{−10Δθ/20}}·0)/(1 − e^{{−10Δθ/20}}) ≈ 12 ũ at ω = 0, where the nonlinear design's (23) gives u → ũ = {:.1} N m",
+                "completes; its first command is {:.1} N m: the frozen factors give u = (ũ − \
+                 e^{{−10Δθ/20}}·0)/(1 − e^{{−10Δθ/20}}) ≈ 12 ũ at ω = 0, where the nonlinear \
+                 design's (23) gives u → ũ = {:.1} N m",
                 u0.unwrap_or(f64::NAN),
-                nl.result.trace.column("u").and_then(|u| u.first().copied()).unwrap_or(f64::NAN)
+                nl.result
+                    .trace
+                    .column("u")
+                    .and_then(|u| u.first().copied())
+                    .unwrap_or(f64::NAN)
             ),
         },
-        "the run completes",
-        lin.result.stop.is_none(),
     );
-    if lin.result.stop.is_some() || nl.result.stop.is_some() {
+    ctx.claims.push(runs_spec.judge(runs));
+    if let Some(stop) = lin.result.stop.as_ref().or(nl.result.stop.as_ref()) {
+        let why = format!(
+            "a design's run stopped at t = {} s: {}",
+            stop.t, stop.reason
+        );
+        unmeasured_all(ctx, [disturbed_spec, undisturbed_spec, exact_spec], &why);
         return;
     }
     let a = step_response(&lin.result.trace, &s.reference, s.simulation.duration, t_on);
     let b = step_response(&nl.result.trace, &s.reference, s.simulation.duration, t_on);
-    let better = |a: &[(f64, f64, f64, f64)], b: &[(f64, f64, f64, f64)]| {
-        !a.is_empty() && a.iter().zip(b).all(|(x, y)| y.2 <= x.2 && y.3 <= x.3)
-    };
-    ctx.claim(
-        "Sec. 4, Figs. 2–3",
-        "the nonlinear design has smaller overshoots and a shorter response time than the linear design (with the disturbance, as in the figures)",
-        "\"both smaller overshoots during the transient response and also a shorter response time\"",
-        step_text(&a, &b),
-        "nonlinear overshoot and settling time not above the linear design's at every transient",
-        better(&a, &b),
-    );
+    let measured = observed(vec![transients(&a, &b)], step_text(&a, &b));
+    ctx.claims.push(disturbed_spec.judge(measured));
     // The same transients without the disturbance: the designs alone.
     let mut p = plant.clone();
     p.input_disturbance = Disturbance::None;
-    let run = |name: &str| -> Option<Simulated> {
-        let spec = s.controller(name)?;
+    let run = |name: &str| -> Measured<Simulated> {
+        let spec = s
+            .controller(name)
+            .ok_or_else(|| format!("no controller `{name}`"))?;
         let mut c = spec.kind.build();
-        Some(simulate(
-            &p,
-            &s.reference,
-            s.sensor,
-            c.as_mut(),
-            &s.simulation,
-        ))
+        let r = simulate(&p, &s.reference, s.sensor, c.as_mut(), &s.simulation);
+        match &r.stop {
+            Some(stop) => Err(format!(
+                "the undisturbed `{name}` run stopped at t = {} s: {}",
+                stop.t, stop.reason
+            )),
+            None => Ok(r),
+        }
     };
-    if let (Some(l), Some(n)) = (run("linear"), run("nonlinear"))
-        && l.stop.is_none()
-        && n.stop.is_none()
-    {
+    let measured = run("linear").and_then(|l| {
+        let n = run("nonlinear")?;
         let a = step_response(&l.trace, &s.reference, s.simulation.duration, f64::INFINITY);
         let b = step_response(&n.trace, &s.reference, s.simulation.duration, f64::INFINITY);
-        ctx.claim(
-                "Sec. 4, Figs. 2–3 (without the disturbance)",
-                "the same comparison with the disturbance removed: the designs' own transients",
-                "—",
-                step_text(&a, &b),
-                "nonlinear overshoot and settling time not above the linear design's at every transient",
-                better(&a, &b),
-            );
-    }
-    if let Ok((_, ex)) = find_run(ctx.results, FIG3, "nonlinear_exact")
-        && ex.result.stop.is_none()
-    {
+        observed(vec![transients(&a, &b)], step_text(&a, &b))
+    });
+    ctx.claims.push(undisturbed_spec.judge(measured));
+    let measured = find_run(ctx.results, FIG3, "nonlinear_exact").and_then(|(_, ex)| {
+        if let Some(stop) = &ex.result.stop {
+            return Err(format!(
+                "the run stopped at t = {} s: {}",
+                stop.t, stop.reason
+            ));
+        }
         let c = step_response(&ex.result.trace, &s.reference, s.simulation.duration, t_on);
-        ctx.claim(
-                "Sec. 4, Figs. 2–3 (exact interval, beyond the paper)",
-                "the nonlinear design with the exact interval model in place of eq. (23)'s Δθ/ω_i has smaller overshoots and a shorter response time than the linear design (with the disturbance)",
-                "—",
-                step_text(&a, &c).replace("(nonlinear)", "(nonlinear, exact interval)"),
-                "overshoot and settling time not above the linear design's at every transient",
-                better(&a, &c),
-            );
-    }
+        observed(
+            vec![transients(&a, &c)],
+            step_text(&a, &c).replace("(nonlinear)", "(nonlinear, exact interval)"),
+        )
+    });
+    ctx.claims.push(exact_spec.judge(measured));
     ctx.figures.push(Figure {
-        caption: "Fig. 3 (`rep-fig3`): the linear design (standard speed 20 rad/s), the nonlinear design, and the nonlinear design with the exact interval, on the Fig. 2 profile".into(),
+        caption: "Fig. 3 (`rep-fig3`): the linear design (standard speed 20 rad/s), the \
+                  nonlinear design, and the nonlinear design with the exact interval, on the \
+                  Fig. 2 profile"
+            .into(),
         path: figure_path(res, "comparison.png"),
     });
+}
+
+/// The Fig. 4 claims, declared once: the linear design at its speed `w` (rad/s, with its
+/// standard speed `w0`) and the nonlinear one there, where the scenario could be read.
+fn fig4_specs(speeds: Option<(f64, f64)>) -> [ClaimSpec; 2] {
+    let w = speed_text(speeds.map(|s| s.0));
+    [
+        ClaimSpec {
+            source: "Sec. 4, Fig. 4".into(),
+            statement: match speeds {
+                Some((w, w0)) => format!(
+                    "the linear design (standard speed {w0} rad/s) cannot track {w} rad/s stably"
+                ),
+                None => format!("the linear design cannot track {w} stably"),
+            }
+            .into(),
+            paper: "\"the system cannot track a reference input of 8 rad/s stably\"".into(),
+            criterion: all_of(
+                vec![
+                    above(1.0, "spectral radius > {bound}"),
+                    seen("the run stops (the shaft reverses or the loop diverges)"),
+                ],
+                " and ",
+            ),
+        },
+        ClaimSpec {
+            source: "Sec. 4, Fig. 4 (the nonlinear design)".into(),
+            statement: format!("the nonlinear design tracks {w} stably and rejects (21) there")
+                .into(),
+            paper: "the nonlinear design is stable down to 2 rad/s".into(),
+            criterion: all_of(
+                vec![
+                    seen("completes"),
+                    below(
+                        REJECTED,
+                        "the error at the samples falls below {bound:%} % of the uncompensated error \
+                         and stays there",
+                    ),
+                ],
+                ", and ",
+            ),
+        },
+    ]
 }
 
 /// Fig. 4: the linear design at 8 rad/s.
@@ -1212,15 +1590,11 @@ fn fig4_claims(ctx: &mut Ctx<'_>) {
     let (res, lin, nl, w, w0, radius, radius_nl, plant) = match result {
         Ok(v) => v,
         Err(why) => {
-            ctx.claims.push(unmeasured(
-                "Sec. 4, Fig. 4",
-                "the linear design cannot track 8 rad/s stably",
-                "unstable",
-                why,
-            ));
+            unmeasured_all(ctx, fig4_specs(None), &why);
             return;
         }
     };
+    let [linear_spec, nonlinear_spec] = fig4_specs(Some((w, w0)));
     let tr = &lin.result.trace;
     let e = tr.column("error").unwrap_or(&[]);
     let t_on = match &plant.input_disturbance {
@@ -1240,29 +1614,37 @@ fn fig4_claims(ctx: &mut Ctx<'_>) {
         .filter(|(t, _)| **t >= t_on)
         .map(|(_, v)| v.abs())
         .collect();
-    let growth = if after.len() >= 8 {
+    let growth = if after.len() >= GROWTH_SAMPLES {
         let n = after.len();
-        (after[n - 1] / after[n - 8]).powf(1.0 / 7.0)
+        (after[n - 1] / after[n - GROWTH_SAMPLES]).powf(1.0 / (GROWTH_SAMPLES - 1) as f64)
     } else {
         f64::NAN
     };
     let unstable = lin.result.stop.is_some();
-    ctx.claim(
-        "Sec. 4, Fig. 4",
-        &format!("the linear design (standard speed {w0} rad/s) cannot track {w} rad/s stably"),
-        "\"the system cannot track a reference input of 8 rad/s stably\"",
+    let measured = observed(
+        vec![Observation::Value(radius), Observation::Fact(unstable)],
         format!(
-            "small-signal loop poles at {w} rad/s: spectral radius {radius:.3} (nonlinear design: {radius_nl:.1e}); simulated in equilibrium at {w} rad/s: max |e| {} until the disturbance at t = {t_on} s, then |e| at the samples {} …, growing ×{growth:.2} a sample over the last 8; {}",
+            "small-signal loop poles at {w} rad/s: spectral radius {radius:.3} (nonlinear \
+             design: {radius_nl:.1e}); simulated in equilibrium at {w} rad/s: max |e| {} until \
+             the disturbance at t = {t_on} s, then |e| at the samples {} …, growing \
+             ×{growth:.2} a sample over the last {GROWTH_SAMPLES}; {}",
             sci(before),
-            after.iter().take(8).map(|x| sci(*x)).collect::<Vec<_>>().join(", "),
+            after
+                .iter()
+                .take(GROWTH_SAMPLES)
+                .map(|x| sci(*x))
+                .collect::<Vec<_>>()
+                .join(", "),
             lin.result
                 .stop
                 .as_ref()
-                .map_or("completed".to_string(), |s| format!("stopped at t = {:.3} s: {}", s.t, s.reason))
+                .map_or("completed".to_string(), |s| format!(
+                    "stopped at t = {:.3} s: {}",
+                    s.t, s.reason
+                ))
         ),
-        "spectral radius > 1 and the run stops (the shaft reverses or the loop diverges)",
-        radius > 1.0 && unstable,
     );
+    ctx.claims.push(linear_spec.judge(measured));
     // The nonlinear design at 8 rad/s rejects (21).
     let s = &res.scenario;
     let angle = repetitive_config(s.controller("nonlinear").unwrap_or(&s.controllers[0]))
@@ -1274,27 +1656,105 @@ fn fig4_claims(ctx: &mut Ctx<'_>) {
     let per_rev: Vec<f64> = revs.iter().map(|r| max_abs(e, r.clone())).collect();
     let threshold = unc.map_or(f64::NAN, |u| REJECTED * u.0);
     let from = (0..per_rev.len()).find(|&n| per_rev[n..].iter().all(|&x| x < threshold));
-    ctx.claim(
-        "Sec. 4, Fig. 4 (the nonlinear design)",
-        &format!("the nonlinear design tracks {w} rad/s stably and rejects (21) there"),
-        "the nonlinear design is stable down to 2 rad/s",
+    // Every revolution from some one on is below the threshold exactly when the last is.
+    let measured = observed(
+        vec![
+            Observation::Fact(nl.result.stop.is_none()),
+            Observation::Relative {
+                value: per_rev.last().copied().unwrap_or(f64::NAN),
+                target: unc.map_or(f64::NAN, |u| u.0),
+            },
+        ],
         format!(
-            "{}; max |e| at the samples per revolution after the switch-in: {}; below 1 % of the uncompensated {} from revolution {}",
-            nl.result.stop.as_ref().map_or("completed".to_string(), |s| s.reason.to_string()),
-            per_rev.iter().take(6).map(|x| sci(*x)).collect::<Vec<_>>().join(", "),
+            "{}; max |e| at the samples per revolution after the switch-in: {}; below {} of the \
+             uncompensated {} from revolution {}",
+            nl.result
+                .stop
+                .as_ref()
+                .map_or("completed".to_string(), |s| s.reason.to_string()),
+            per_rev
+                .iter()
+                .take(6)
+                .map(|x| sci(*x))
+                .collect::<Vec<_>>()
+                .join(", "),
+            percent(REJECTED),
             unc.map_or("—".into(), |u| format!("{:.3}", u.0)),
             from.map_or("—".into(), |n| (n + 1).to_string())
         ),
-        &format!(
-            "completes, and the error at the samples falls below {} of the uncompensated error and stays there",
-            rejected_percent()
-        ),
-        nl.result.stop.is_none() && from.is_some(),
     );
+    ctx.claims.push(nonlinear_spec.judge(measured));
     ctx.figures.push(Figure {
-        caption: format!("Fig. 4 (`rep-fig4`): the linear and nonlinear designs at {w} rad/s; the linear run stops where the shaft reverses"),
+        caption: format!(
+            "Fig. 4 (`rep-fig4`): the linear and nonlinear designs at {w} rad/s; the linear run \
+             stops where the shaft reverses"
+        ),
         path: figure_path(res, "comparison.png"),
     });
+}
+
+/// The Fig. 5 claims at the scenario's speed `w` (rad/s, where it could be read),
+/// declared once.
+fn fig5_specs(w: Option<f64>) -> [ClaimSpec; 4] {
+    let w = speed_text(w);
+    [
+        ClaimSpec {
+            source: "Sec. 4, Fig. 5".into(),
+            statement: format!("the nonlinear design tracks {w} (started from rest)").into(),
+            paper: "\"can even track a reference input of 2 rad/s stably\"".into(),
+            criterion: all_of(
+                vec![
+                    at_most(1e-6, "|e| ≤ {high:e} rad/s before the disturbance"),
+                    seen("the undisturbed run completes"),
+                ],
+                ", and ",
+            ),
+        },
+        ClaimSpec {
+            source: "Sec. 4, Fig. 5".into(),
+            statement: format!(
+                "with the full disturbance (21), the nonlinear design (K2 = 0) keeps {w}"
+            )
+            .into(),
+            paper: "Fig. 5 shows stable tracking of 2 rad/s".into(),
+            criterion: all_of(vec![seen("the run completes")], ""),
+        },
+        ClaimSpec {
+            source: "Sec. 4, Fig. 5 (what the figure assumed)".into(),
+            statement: "Fig. 5 must have been computed without the disturbance (21), or with a \
+                        fraction of it small enough to survive the first, uncorrected revolution"
+                .into(),
+            paper: "the figure's disturbance is not stated".into(),
+            criterion: all_of(
+                vec![
+                    seen("the full disturbance is not survived"),
+                    seen("a smaller fraction is"),
+                    seen("and the undisturbed run completes"),
+                ],
+                ", ",
+            ),
+        },
+        ClaimSpec {
+            source: "beyond the paper, Fig. 5".into(),
+            statement: format!(
+                "with K2 from the low-pass W̃ (feedback within the revolution) the rotor \
+                 survives the full (21) at {w} and rejects it"
+            )
+            .into(),
+            paper: "—".into(),
+            criterion: all_of(
+                vec![
+                    seen("completes"),
+                    below(
+                        REJECTED,
+                        "last revolution below {bound:%} % of the speed (the uncompensated rotor \
+                         stalls: its error is the whole speed)",
+                    ),
+                ],
+                ", ",
+            ),
+        },
+    ]
 }
 
 /// Fig. 5: 2 rad/s.
@@ -1312,12 +1772,7 @@ fn fig5_claims(ctx: &mut Ctx<'_>) {
     let (res, nl, plant, spec, t_on, series) = match result {
         Ok(v) => v,
         Err(why) => {
-            ctx.claims.push(unmeasured(
-                "Sec. 4, Fig. 5",
-                "the nonlinear design tracks 2 rad/s",
-                "stable at 2 rad/s",
-                why,
-            ));
+            unmeasured_all(ctx, fig5_specs(None), &why);
             return;
         }
     };
@@ -1325,6 +1780,7 @@ fn fig5_claims(ctx: &mut Ctx<'_>) {
     let w = levels(&s.reference, s.simulation.duration)
         .first()
         .map_or(f64::NAN, |l| l.2);
+    let [tracks_spec, full_spec, assumed_spec, k2_spec] = fig5_specs(Some(w));
     let holding = plant.holding_command(w);
     let trough = plant.disturbance_gain / plant.input_gain * min_value(&series);
     let run_scaled = |scale: f64| -> Simulated {
@@ -1342,42 +1798,48 @@ fn fig5_claims(ctx: &mut Ctx<'_>) {
         .rfind(|r| t[r.end.min(t.len() - 1)] <= t_on);
     let tracked = before.clone().map_or(f64::NAN, |r| max_abs(e, r));
     let clean = run_scaled(0.0);
-    ctx.claim(
-        "Sec. 4, Fig. 5",
-        &format!("the nonlinear design tracks {w} rad/s (started from rest)"),
-        "\"can even track a reference input of 2 rad/s stably\"",
+    let measured = observed(
+        vec![
+            Observation::Value(tracked),
+            Observation::Fact(clean.stop.is_none()),
+        ],
         format!(
-            "max |e| over the last revolution before the disturbance: {} rad/s; the same run without any disturbance {}",
+            "max |e| over the last revolution before the disturbance: {} rad/s; the same run \
+             without any disturbance {}",
             sci(tracked),
-            clean.stop.as_ref().map_or("completes".to_string(), |s| s.reason.to_string())
+            clean
+                .stop
+                .as_ref()
+                .map_or("completes".to_string(), |s| s.reason.to_string())
         ),
-        "|e| ≤ 1e-6 rad/s before the disturbance, and the undisturbed run completes",
-        tracked <= 1e-6 && clean.stop.is_none(),
     );
+    ctx.claims.push(tracks_spec.judge(measured));
     // The full disturbance: does the rotor survive the first revolution?
     let survives = nl.result.stop.is_none();
     let x_on = tr
         .column("position")
         .and_then(|x| t.iter().position(|&tt| tt >= t_on).map(|i| x[i]));
-    ctx.claim(
-        "Sec. 4, Fig. 5",
-        &format!("with the full disturbance (21), the nonlinear design (K2 = 0) keeps {w} rad/s"),
-        "Fig. 5 shows stable tracking of 2 rad/s",
+    let measured = observed(
+        vec![Observation::Fact(survives)],
         format!(
-            "D·ω = {holding} N m holds the speed, min v1 = {trough:.3} N m; with K2 = 0 nothing but the inner loop reacts for a revolution, and its command tends to ũ ≈ {w} as ω → 0: {}",
+            "D·ω = {holding} N m holds the speed, min v1 = {trough:.3} N m; with K2 = 0 nothing \
+             but the inner loop reacts for a revolution, and its command tends to ũ ≈ {w} as ω \
+             → 0: {}",
             match (&nl.result.stop, x_on) {
                 (Some(stop), Some(x0)) => format!(
-                    "the rotor does not survive the first revolution: {} (the angle of the stall, {:.3} rad into the revolution, is where v1 = −u)",
+                    "the rotor does not survive the first revolution: {} (the angle of the \
+                     stall, {:.3} rad into the revolution, is where v1 = −u)",
                     stop.reason,
-                    tr.column("position").and_then(|x| x.last()).map_or(f64::NAN, |x| (x - x0).rem_euclid(TAU))
+                    tr.column("position")
+                        .and_then(|x| x.last())
+                        .map_or(f64::NAN, |x| (x - x0).rem_euclid(TAU))
                 ),
                 (Some(stop), None) => stop.reason.to_string(),
                 (None, _) => "the rotor survives".into(),
             }
         ),
-        "the run completes",
-        survives,
     );
+    ctx.claims.push(full_spec.judge(measured));
     // What the paper must have assumed: the largest fraction of (21) that is survived.
     // "Survived" depends on the rule that ends a run, so it is measured under three:
     // the simulator's stall timeout (the verdict's rule), the rotor getting past the
@@ -1426,59 +1888,62 @@ fn fig5_claims(ctx: &mut Ctx<'_>) {
         let revs = revolutions(tr, t_on);
         revs.last().map_or(f64::NAN, |r| max_abs(e, r.clone()))
     };
-    ctx.claim(
-        "Sec. 4, Fig. 5 (what the figure assumed)",
-        "Fig. 5 must have been computed without the disturbance (21), or with a fraction of it small enough to survive the first, uncorrected revolution",
-        "the figure's disturbance is not stated",
+    let measured = observed(
+        vec![
+            Observation::Fact(!survives),
+            Observation::Fact(lo > 0.0 && lo < 1.0 && at_lo.stop.is_none()),
+            Observation::Fact(clean.stop.is_none()),
+        ],
         format!(
-            "largest fraction of (21) survived at {w} rad/s with K2 = 0 (bisection, {BISECTIONS} steps), by the rule that ends a run: {:.1} % with the stall timeout of {stall_timeout} s (trough {:.3} N m against D·ω = {holding} N m; the verdict's rule); {:.2} % with no timeout, the rotor past the trough and tracking again (|e| < 1 % of the speed) by t = {} s (the stall rule's limit as its timeout grows); {:.1} % when only a reversal ends the run (A3 read literally: a rotor stopped short of the next sample counts as surviving); at {:.1} % the last revolution's max |e| = {} rad/s; without the disturbance the tracking is exact (claim above)",
+            "largest fraction of (21) survived at {w} rad/s with K2 = 0 (bisection, \
+             {BISECTIONS} steps), by the rule that ends a run: {:.1} % with the stall timeout \
+             of {stall_timeout} s (trough {:.3} N m against D·ω = {holding} N m; the verdict's \
+             rule); {:.2} % with no timeout, the rotor past the trough and tracking again (|e| \
+             < {} of the speed) by t = {} s (the stall rule's limit as its timeout grows); \
+             {:.1} % when only a reversal ends the run (A3 read literally: a rotor stopped \
+             short of the next sample counts as surviving); at {:.1} % the last revolution's \
+             max |e| = {} rad/s; without the disturbance the tracking is exact (claim above)",
             100.0 * lo,
             lo * trough,
             100.0 * lo_through,
+            percent(REJECTED),
             s.simulation.duration,
             100.0 * lo_reversal,
             100.0 * lo,
             sci(rejected_lo)
         ),
-        "the full disturbance is not survived, a smaller fraction is, and the undisturbed run completes",
-        !survives && lo > 0.0 && lo < 1.0 && at_lo.stop.is_none() && clean.stop.is_none(),
     );
+    ctx.claims.push(assumed_spec.judge(measured));
     // With the low-pass K2 (beyond the paper).
     let k2run = find_run(ctx.results, FIG5, "nonlinear_k2");
-    let k2_summary = match &k2run {
+    let (measured, k2_summary) = match &k2run {
         Ok((_, r)) => {
             let tr = &r.result.trace;
             let e = tr.column("error").unwrap_or(&[]);
             let revs = revolutions(tr, t_on);
             let per: Vec<f64> = revs.iter().map(|x| max_abs(e, x.clone())).collect();
-            let ok = r.result.stop.is_none() && per.last().is_some_and(|x| *x < REJECTED * w);
-            ctx.claim(
-                "beyond the paper, Fig. 5",
-                &format!("with K2 from the low-pass W̃ (feedback within the revolution) the rotor survives the full (21) at {w} rad/s and rejects it"),
-                "—",
+            let measured = observed(
+                vec![
+                    Observation::Fact(r.result.stop.is_none()),
+                    Observation::Relative {
+                        value: per.last().copied().unwrap_or(f64::NAN),
+                        target: w,
+                    },
+                ],
                 format!(
                     "{}; max |e| per revolution after the switch-in: {}",
-                    r.result.stop.as_ref().map_or("completes".to_string(), |s| s.reason.to_string()),
+                    r.result
+                        .stop
+                        .as_ref()
+                        .map_or("completes".to_string(), |s| s.reason.to_string()),
                     per.iter().map(|x| sci(*x)).collect::<Vec<_>>().join(", ")
                 ),
-                &format!(
-                    "completes, last revolution below {} of the speed (the uncompensated rotor stalls: its error is the whole speed)",
-                    rejected_percent()
-                ),
-                ok,
             );
-            Some(r.result.trace.clone())
+            (measured, Some(r.result.trace.clone()))
         }
-        Err(why) => {
-            ctx.claims.push(unmeasured(
-                "beyond the paper, Fig. 5",
-                "with K2 from the low-pass W̃ the rotor survives (21) at 2 rad/s",
-                "—",
-                why.clone(),
-            ));
-            None
-        }
+        Err(why) => (Err(why.clone()), None),
     };
+    ctx.claims.push(k2_spec.judge(measured));
     // Figure: the four runs.
     let mut speed = Vec::new();
     let mut command = Vec::new();
@@ -1537,6 +2002,87 @@ fn fig5_claims(ctx: &mut Ctx<'_>) {
     );
 }
 
+/// The claims of the speed-range table, declared once.
+fn table_specs() -> [ClaimSpec; 4] {
+    let [track_low, track_high] = TRACK_BAND;
+    let [reject_low, reject_high] = REJECT_BAND;
+    [
+        ClaimSpec {
+            source: "Sec. 4, Figs. 3–4; speed-range table".into(),
+            statement: "the linear design loses stability at low speed".into(),
+            paper: "unstable at 8 rad/s, stable at 20–40 rad/s".into(),
+            criterion: all_of(
+                vec![
+                    Criterion::Includes {
+                        values: LINEAR_UNSTABLE.to_vec(),
+                        rule: "unstable at {values} rad/s".into(),
+                    },
+                    Criterion::Includes {
+                        values: LINEAR_STABLE.to_vec(),
+                        rule: "stable at {values} rad/s".into(),
+                    },
+                    Criterion::SameMembers {
+                        rule: "and the simulation agrees with the poles at every speed".into(),
+                    },
+                ],
+                ", ",
+            ),
+        },
+        ClaimSpec {
+            source: "Sec. 4, Fig. 5; speed-range table".into(),
+            statement: format!(
+                "the nonlinear design tracks every constant reference from {track_low} to \
+                 {track_high} rad/s"
+            )
+            .into(),
+            paper: "tracks 2 rad/s (Fig. 5) and 20–40 rad/s (Fig. 2)".into(),
+            criterion: all_of(
+                vec![Criterion::Covers {
+                    low: track_low,
+                    high: track_high,
+                    rule: "settles at every table speed in {low}–{high} rad/s".into(),
+                }],
+                "",
+            ),
+        },
+        ClaimSpec {
+            source: "Sec. 4; speed-range table".into(),
+            statement: format!(
+                "the nonlinear design rejects (21) at every constant speed from {reject_low} to \
+                 {reject_high} rad/s"
+            )
+            .into(),
+            paper: "rejected at 20, 30, 40 rad/s (Fig. 2)".into(),
+            criterion: all_of(
+                vec![Criterion::Covers {
+                    low: reject_low,
+                    high: reject_high,
+                    rule: "every table speed in {low}–{high} rad/s".into(),
+                }],
+                "",
+            ),
+        },
+        ClaimSpec {
+            source: "beyond the paper; speed-range table".into(),
+            statement: "a K2 designed for a low-pass W̃ (feedback within the revolution) widens \
+                        the speed range where (21) is rejected"
+                .into(),
+            paper: "—".into(),
+            criterion: all_of(
+                vec![
+                    below_target("rejects at a lower speed than K2 = 0"),
+                    Criterion::Covers {
+                        low: f64::NEG_INFINITY,
+                        high: f64::INFINITY,
+                        rule: "at every speed K2 = 0 rejects".into(),
+                    },
+                ],
+                " and ",
+            ),
+        },
+    ]
+}
+
 /// The speed-range study.
 fn table_claims(ctx: &mut Ctx<'_>) {
     let result = (|| -> Result<_, String> {
@@ -1572,23 +2118,17 @@ fn table_claims(ctx: &mut Ctx<'_>) {
     let (plant, designs, sim, nl) = match result {
         Ok(v) => v,
         Err(why) => {
-            ctx.claims.push(unmeasured(
-                "speed-range study",
-                "stability and rejection from 1 to 100 rad/s",
-                "not in the paper",
-                why,
-            ));
+            unmeasured_all(ctx, table_specs(), &why);
             return;
         }
     };
     let dist = plant.input_disturbance.clone();
     let Some(series) = series_of(&dist).cloned() else {
-        ctx.claims.push(unmeasured(
-            "speed-range study",
-            "rejection",
-            "—",
-            "no disturbance".into(),
-        ));
+        unmeasured_all(
+            ctx,
+            table_specs(),
+            "the scenario has no position disturbance",
+        );
         return;
     };
     let angle = repetitive_config(&nl).map_or(TAU / 36.0, |c| c.params().sample_angle);
@@ -1660,7 +2200,21 @@ fn table_claims(ctx: &mut Ctx<'_>) {
         }
     };
     let mut md = format!(
-        "Speed-range study (not in the paper). Each run starts at the speed (plant and compensator in equilibrium there), the disturbance (21) is switched in after {SETTLE_REVS} revolutions, and the run lasts {RUN_REVS} more. A cell gives the revolutions after the switch-in from which every revolution's largest error at the samples stays below 1 % of the uncompensated error (the rotor held by D·ω, or the whole speed where that rotor stalls), and the largest error at the samples over the last revolution (rad/s); ✗ marks a run that stopped (the shaft reversed or stalled: assumption A3) or whose error grew. \"rest\": started from rest without disturbance, the revolution from which the error at the samples stays below 0.1 % of the speed (✗: never within {REST_REVS} revolutions, or the run stopped). \"between\": the largest error between the samples over the last revolution (nonlinear, K2 = 0), against the estimate (B_v/J)·max|v1'|·Δθ²/(8ω). \"ρ(linear)\": spectral radius of the linear design's small-signal loop.\n\n",
+        "Speed-range study (not in the paper). Each run starts at the speed (plant and \
+         compensator in equilibrium there), the disturbance (21) is switched in after \
+         {SETTLE_REVS} revolutions, and the run lasts {RUN_REVS} more. A cell gives the \
+         revolutions after the switch-in from which every revolution's largest error at the \
+         samples stays below {} of the uncompensated error (the rotor held by D·ω, or the \
+         whole speed where that rotor stalls), and the largest error at the samples over the \
+         last revolution (rad/s); ✗ marks a run that stopped (the shaft reversed or stalled: \
+         assumption A3) or whose error grew. \"rest\": started from rest without \
+         disturbance, the revolution from which the error at the samples stays below {} of \
+         the speed (✗: never within {REST_REVS} revolutions, or the run stopped). \
+         \"between\": the largest error between the samples over the last revolution \
+         (nonlinear, K2 = 0), against the estimate (B_v/J)·max|v1'|·Δθ²/(8ω). \
+         \"ρ(linear)\": spectral radius of the linear design's small-signal loop.\n\n",
+        percent(REJECTED),
+        percent(REST_SETTLED),
     );
     let _ = write!(md, "| ω [rad/s] | uncompensated | ρ(linear) |");
     for (name, _) in &designs {
@@ -1753,13 +2307,13 @@ fn table_claims(ctx: &mut Ctx<'_>) {
             _ => "none".into(),
         }
     };
-    let in_band = |lo: f64, hi: f64| -> Vec<f64> {
-        rows.iter()
-            .map(|r| r.speed)
-            .filter(|w| *w >= lo && *w <= hi)
-            .collect()
-    };
     let rejects = |d: usize| speeds(d, &|c: &Cell| c.stable && c.revs_to_reject.is_some());
+    let all: Vec<f64> = rows.iter().map(|r| r.speed).collect();
+    let subset = |members: &[f64], of: &[f64]| Observation::Members {
+        members: members.to_vec(),
+        of: of.to_vec(),
+    };
+    let [linear_spec, track_spec, reject_spec, k2_spec] = table_specs();
     let lin_stable = speeds(0, &|c: &Cell| c.stable);
     let lin_unstable: Vec<f64> = rows
         .iter()
@@ -1771,79 +2325,95 @@ fn table_claims(ctx: &mut Ctx<'_>) {
         .filter(|r| r.radius > 1.0)
         .map(|r| r.speed)
         .collect();
-    ctx.claim(
-        "Sec. 4, Figs. 3–4; speed-range table",
-        "the linear design loses stability at low speed",
-        "unstable at 8 rad/s, stable at 20–40 rad/s",
+    let measured = observed(
+        vec![
+            subset(&lin_unstable, &all),
+            subset(&lin_stable, &all),
+            subset(&lin_unstable, &theory_unstable),
+        ],
         format!(
             "stable (simulated) at {}; unstable at {}; small-signal spectral radius > 1 at {}",
             range(&lin_stable),
-            lin_unstable.iter().map(|w| w.to_string()).collect::<Vec<_>>().join(", "),
-            theory_unstable.iter().map(|w| w.to_string()).collect::<Vec<_>>().join(", ")
+            lin_unstable
+                .iter()
+                .map(|w| w.to_string())
+                .collect::<Vec<_>>()
+                .join(", "),
+            theory_unstable
+                .iter()
+                .map(|w| w.to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
         ),
-        "unstable at 8 rad/s, stable at 20, 30 and 40 rad/s, and the simulation agrees with the poles at every speed",
-        lin_unstable.contains(&8.0)
-            && [20.0, 30.0, 40.0].iter().all(|w| lin_stable.contains(w))
-            && lin_unstable == theory_unstable,
     );
+    ctx.claims.push(linear_spec.judge(measured));
     let rest_ok = speeds(1, &|c: &Cell| c.from_rest.is_some());
-    let band = in_band(2.0, 40.0);
-    ctx.claim(
-        "Sec. 4, Fig. 5; speed-range table",
-        "the nonlinear design tracks every constant reference from 2 to 40 rad/s",
-        "tracks 2 rad/s (Fig. 5) and 20–40 rad/s (Fig. 2)",
+    let [track_low, track_high] = TRACK_BAND;
+    let (fastest, slowest) = rows
+        .iter()
+        .filter(|r| r.speed >= track_low && r.speed <= track_high)
+        .filter_map(|r| r.cells[1].from_rest)
+        .fold((usize::MAX, 0), |(a, b), n| (a.min(n), b.max(n)));
+    let measured = observed(
+        vec![subset(&rest_ok, &all)],
         format!(
-            "started from rest without disturbance, settles (error at the samples below 0.1 % of the speed from some revolution on, within 8) at {}, in {} revolutions (the echo of the start-up); the linear design from rest at {}",
+            "started from rest without disturbance, settles (error at the samples below {} of \
+             the speed from some revolution on, within {REST_REVS}) at {}, in {fastest}–{slowest} \
+             revolutions (the echo of the start-up); the linear design from rest at {}",
+            percent(REST_SETTLED),
             range(&rest_ok),
-            {
-                let (a, b) = rows
-                    .iter()
-                    .filter(|r| r.speed >= 2.0 && r.speed <= 40.0)
-                    .filter_map(|r| r.cells[1].from_rest)
-                    .fold((usize::MAX, 0), |(a, b), n| (a.min(n), b.max(n)));
-                format!("{a}–{b}")
-            },
             range(&speeds(0, &|c: &Cell| c.from_rest.is_some()))
         ),
-        "settles at every table speed in 2–40 rad/s",
-        band.iter().all(|w| rest_ok.contains(w)),
     );
+    ctx.claims.push(track_spec.judge(measured));
     let rej = rejects(1);
-    let band = in_band(4.0, 40.0);
     let (fewest, most) = rows
         .iter()
         .filter_map(|r| r.cells[1].revs_to_reject.filter(|_| r.cells[1].stable))
         .fold((usize::MAX, 0), |(a, b), n| (a.min(n), b.max(n)));
-    ctx.claim(
-        "Sec. 4; speed-range table",
-        "the nonlinear design rejects (21) at every constant speed from 4 to 40 rad/s",
-        "rejected at 20, 30, 40 rad/s (Fig. 2)",
+    let measured = observed(
+        vec![subset(&rej, &all)],
         format!(
-            "rejected (below 1 % of uncompensated, in {fewest}–{most} revolutions) at {}",
+            "rejected (below {} of uncompensated, in {fewest}–{most} revolutions) at {}",
+            percent(REJECTED),
             range(&rej)
         ),
-        "every table speed in 4–40 rad/s",
-        band.iter().all(|w| rej.contains(w)),
     );
+    ctx.claims.push(reject_spec.judge(measured));
     let rej_k2 = rejects(2);
     let lowest = |v: &[f64]| v.first().copied().unwrap_or(f64::INFINITY);
-    ctx.claim(
-        "beyond the paper; speed-range table",
-        "a K2 designed for a low-pass W̃ (feedback within the revolution) widens the speed range where (21) is rejected",
-        "—",
+    // The first revolution after the switch-in at the band's lowest speed, with and
+    // without the low-pass K2.
+    let first_rev_at = |d: usize| {
+        rows.iter()
+            .find(|r| r.speed == REJECT_BAND[0])
+            .map_or(f64::NAN, |r| r.cells[d].first_rev)
+    };
+    let measured = observed(
+        vec![
+            Observation::Relative {
+                value: lowest(&rej_k2),
+                target: lowest(&rej),
+            },
+            subset(&rej_k2, &rej),
+        ],
         format!(
-            "low-pass K2 rejects at {} against {} for K2 = 0; in the first revolution after the switch-in the largest error at 4 rad/s is {} with it against {} without",
+            "low-pass K2 rejects at {} against {} for K2 = 0; in the first revolution after the \
+             switch-in the largest error at {} rad/s is {} with it against {} without",
             range(&rej_k2),
             range(&rej),
-            sci(rows.iter().find(|r| r.speed == 4.0).map_or(f64::NAN, |r| r.cells[2].first_rev)),
-            sci(rows.iter().find(|r| r.speed == 4.0).map_or(f64::NAN, |r| r.cells[1].first_rev))
+            REJECT_BAND[0],
+            sci(first_rev_at(2)),
+            sci(first_rev_at(1))
         ),
-        "rejects at a lower speed than K2 = 0 and at every speed K2 = 0 rejects",
-        lowest(&rej_k2) < lowest(&rej) && rej.iter().all(|w| rej_k2.contains(w)),
     );
+    ctx.claims.push(k2_spec.judge(measured));
     let rej_exact = rejects(3);
     ctx.notes.push(format!(
-        "The exact-interval inner loop (`interval = \"exact\"`: the interval the model needs to turn Δθ while going from ω_i to ũ_i) makes ω_{{i+1}} = ũ_i exact without disturbance (tested), but it does not widen the range: it rejects at {}, the paper's Δθ/ω_i at {}.",
+        "The exact-interval inner loop (`interval = \"exact\"`: the interval the model needs \
+         to turn Δθ while going from ω_i to ũ_i) makes ω_{{i+1}} = ũ_i exact without \
+         disturbance (tested), but it does not widen the range: it rejects at {}, the paper's \
+         Δθ/ω_i at {}.",
         range(&rej_exact),
         range(&rej)
     ));
@@ -1875,7 +2445,6 @@ fn table_claims(ctx: &mut Ctx<'_>) {
             y: pts.iter().map(|p| p.2).collect(),
         });
     }
-    let all: Vec<f64> = rows.iter().map(|r| r.speed).collect();
     let panels = [
         PanelPlot {
             title: "Largest |e| at the samples, last revolution".into(),
@@ -1917,7 +2486,7 @@ fn table_claims(ctx: &mut Ctx<'_>) {
             log_y: true,
         },
         PanelPlot {
-            title: "Revolutions to reject (21) below 1 %".into(),
+            title: format!("Revolutions to reject (21) below {}", percent(REJECTED)),
             x_label: "ω [rad/s]".into(),
             y_label: "revolutions [-]".into(),
             series: revs_series,
