@@ -167,14 +167,44 @@ impl Controller for Holding {
     fn telemetry(&self, _out: &mut [f64]) {}
 }
 
-/// Row ranges of successive whole revolutions from the first sample at or after `t_on`
-/// (by angle: each range holds the `L` samples of one turn).
+/// How far past a sample's angle the shaft must be for a sample to count as taken after
+/// it (rad): far above the rounding with which a sample lands on its angle and the switch
+/// time on a sample (≈ 1e-12 rad in the table's runs), far below an interval `Δθ`.
+const ANGLE_ROUNDING: f64 = 1e-9;
+
+/// Row ranges of successive whole revolutions after a switch at `t_on`, anchored on the
+/// angle: each range holds the `L` samples taken at the ends of one turn's intervals, the
+/// first turn starting at the shaft angle `θ(t_on)`.
+///
+/// The angle, not the time, decides where the first turn starts because a switch-in is
+/// often meant to land on a sample: the table's runs switch the disturbance in at
+/// `t_on = 2 · 2π/ω`, when sample `2L` reaches `4π`, but the event location puts that
+/// sample on `t_on` only to rounding (±1e-13 s), on one side at one speed and on the
+/// other at the next. A sample at the switch's angle sees nothing of it (the disturbance
+/// acts over the interval that follows), so it closes the turn before; the first turn
+/// after the switch is the next `L` samples, whichever side of `t_on` the sample landed.
+/// `θ(t_on)` is read between the samples around `t_on`; a sample within
+/// [`ANGLE_ROUNDING`] of it counts as the switch's own.
 pub(crate) fn revolutions(trace: &TimeResponse, t_on: f64) -> Vec<Range<usize>> {
     let t = trace.t();
     let Some(x) = trace.column("position") else {
         return Vec::new();
     };
-    let Some(first) = t.iter().position(|&tt| tt >= t_on) else {
+    let Some(after) = t.iter().position(|&tt| tt >= t_on) else {
+        return Vec::new();
+    };
+    let theta_on = match after.checked_sub(1) {
+        Some(j) if t[after] > t[j] => {
+            x[j] + (x[after] - x[j]) * ((t_on - t[j]) / (t[after] - t[j])).clamp(0.0, 1.0)
+        }
+        _ => x[after],
+    };
+    let from = after.saturating_sub(1);
+    let Some(first) = x[from..]
+        .iter()
+        .position(|&xi| xi > theta_on + ANGLE_ROUNDING)
+        .map(|k| from + k)
+    else {
         return Vec::new();
     };
     let x0 = x[first];
@@ -182,7 +212,7 @@ pub(crate) fn revolutions(trace: &TimeResponse, t_on: f64) -> Vec<Range<usize>> 
     let mut start = first;
     let mut m = 1.0;
     for (i, xi) in x.iter().enumerate().skip(first) {
-        if *xi >= x0 + m * TAU - 1e-9 {
+        if *xi >= x0 + m * TAU - ANGLE_ROUNDING {
             out.push(start..i);
             start = i;
             m += 1.0;
@@ -2601,9 +2631,24 @@ mod tests {
         for k in 0..200 {
             tr.push(&[k as f64 * 0.01, k as f64 * TAU / 36.0]);
         }
+        // A switch at sample 10's time: that sample closes the turn before (it sees nothing
+        // of the switch), so the first turn after it is the next 36 samples …
         let revs = revolutions(&tr, 0.1);
-        assert_eq!(revs[0], 10..46);
+        assert_eq!(revs[0], 11..47);
         assert!(revs.iter().all(|r| r.len() == 36));
         assert_eq!(revs.len(), 5);
+        // … whichever side of t_on the event location put that sample, to rounding (on
+        // the time, the later side started the turn one sample later) …
+        for off in [-1e-13, 1e-13] {
+            assert_eq!(
+                revolutions(&tr, 0.1 + off)[0],
+                11..47,
+                "t_on = 0.1 {off:+e}"
+            );
+        }
+        // … and a switch between samples 10 and 11 starts it at sample 11 as well.
+        assert_eq!(revolutions(&tr, 0.105)[0], 11..47);
+        // From rest: sample 0 is the initial state, the first turn is samples 1–36.
+        assert_eq!(revolutions(&tr, 0.0)[0], 1..37);
     }
 }
