@@ -76,10 +76,13 @@ pub enum Criterion {
         /// Why, after the numbers.
         remark: &'static str,
     },
-    // --- aec_rig section ---
+    // --- the general criteria, shared by the sections ---
     /// `low ≤ value ≤ high` on [`Observation::Value`], or for every value of a non-empty
-    /// [`Observation::Values`]; an open side is `±∞`. The text is `rule` with `{low}` and
-    /// `{high}` where the bounds are printed (see [`fill`]): "between {low} and {high} dB".
+    /// [`Observation::Values`]; an open side is `±∞`. On [`Observation::Relative`] the
+    /// bounds are fractions of the measured target: `low·|target| ≤ value ≤
+    /// high·|target|` ("below 1 % of the open loop's"). The text is `rule` with `{low}`
+    /// and `{high}` where the bounds are printed (see [`fill`]): "between {low} and {high}
+    /// dB".
     InRange {
         /// The least value that holds.
         low: f64,
@@ -88,8 +91,10 @@ pub enum Criterion {
         /// The text, with the bounds' places marked.
         rule: Cow<'static, str>,
     },
-    /// `value < bound`, strictly, on [`Observation::Value`] or every value of a non-empty
-    /// [`Observation::Values`]; `{bound}` in `rule` prints it: "below {bound:e} rad/s".
+    /// `value < bound`, strictly, on [`Observation::Value`], every value of a non-empty
+    /// [`Observation::Values`], or on [`Observation::Relative`] as `value < bound·|target|`
+    /// (as for [`Criterion::InRange`]); `{bound}` in `rule` prints it: "below {bound:e}
+    /// rad/s", "below {bound:%} % of open loop".
     Below {
         /// The bound the value stays under.
         bound: f64,
@@ -153,23 +158,117 @@ pub enum Criterion {
         /// The text.
         rule: Cow<'static, str>,
     },
+    /// The values of a non-empty [`Observation::Values`] span `[low, high]`: their least
+    /// is within `tolerance` of `low` and their largest within `tolerance` of `high`
+    /// (strictly). The tolerance is the reading's rounding, not part of the claim, so it
+    /// is not printed; `{low}` and `{high}` in `rule` print the ends: "spans [{low},
+    /// {high}] rad/s".
+    Spans {
+        /// The least value the range must reach.
+        low: f64,
+        /// The largest.
+        high: f64,
+        /// How far a measured end may be from the stated one.
+        tolerance: f64,
+        /// The text, with the ends' places marked.
+        rule: Cow<'static, str>,
+    },
+    /// `part` holds for each of several observations of the same thing (at every speed
+    /// level, for every sample time): on [`Observation::Values`], each value as an
+    /// [`Observation::Value`]; on [`Observation::Each`], each observation. There must be at
+    /// least one, and exactly `count` if it is given, so that a measurement the section
+    /// lost fails the claim rather than passing it. The text is the part's.
+    Every {
+        /// How many observations there must be, if the claim names a number.
+        count: Option<usize>,
+        /// The criterion each observation must meet.
+        part: Box<Criterion>,
+    },
+    /// Each of `values` is a member, on [`Observation::Members`]; `{values}` in `rule`
+    /// lists them: "stable at {values} rad/s" is "stable at 20, 30 and 40 rad/s".
+    Includes {
+        /// The values that must be members.
+        values: Vec<f64>,
+        /// The text, with the list's place marked.
+        rule: Cow<'static, str>,
+    },
+    /// Every point of the grid in `[low, high]` is a member, on [`Observation::Members`]
+    /// (with `±∞`, every point of it); `{low}` and `{high}` in `rule` print the band:
+    /// "every table speed in {low}–{high} rad/s".
+    Covers {
+        /// The band's lower end.
+        low: f64,
+        /// Its upper end.
+        high: f64,
+        /// The text, with the band's ends marked.
+        rule: Cow<'static, str>,
+    },
+    /// The members are the grid's points, no more and no fewer, on
+    /// [`Observation::Members`]: "the simulation agrees with the poles at every speed".
+    SameMembers {
+        /// The text.
+        rule: Cow<'static, str>,
+    },
 }
 
 /// `rule` with each `{name}` of `numbers` replaced by the number as [`num`] prints it,
-/// and each `{name:e}` by its exponent form (`1e-6`): the number is written once, in the
-/// criterion, and the text cannot state another.
+/// each `{name:e}` by its exponent form (`1e-6`) and each `{name:%}` by the number in
+/// percent (`0.05` as `5`): the number is written once, in the criterion, and the text
+/// cannot state another.
 fn fill(rule: &str, numbers: &[(&str, f64)]) -> String {
     numbers.iter().fold(rule.to_owned(), |text, (name, x)| {
         text.replace(&format!("{{{name}:e}}"), &format!("{x:e}"))
+            .replace(&format!("{{{name}:%}}"), &num(100.0 * x))
             .replace(&format!("{{{name}}}"), &num(*x))
     })
 }
 
-/// `ok` of one value, or of every value of a non-empty list; `None` for another kind.
-fn each_value(observation: &Observation, ok: impl Fn(f64) -> bool) -> Option<bool> {
+/// `values` in words, as [`num`] prints each: `20, 30 and 40`.
+fn listed(values: &[f64]) -> String {
+    let v: Vec<String> = values.iter().map(|x| num(*x)).collect();
+    match v.split_last() {
+        None => String::new(),
+        Some((last, [])) => last.clone(),
+        Some((last, rest)) => format!("{} and {last}", rest.join(", ")),
+    }
+}
+
+/// `x` in percent as a criterion prints it (`0.01` as `1 %`), for an "ours" text that
+/// quotes a criterion's number.
+pub fn percent(x: f64) -> String {
+    format!("{} %", num(100.0 * x))
+}
+
+/// `ok(value, scale)` of one value, of every value of a non-empty list (scale 1), or of
+/// a value relative to its measured target (scale `|target|`); `None` for another kind.
+fn each_value(observation: &Observation, ok: impl Fn(f64, f64) -> bool) -> Option<bool> {
     match observation {
-        Observation::Value(v) => Some(ok(*v)),
-        Observation::Values(v) => Some(!v.is_empty() && v.iter().all(|x| ok(*x))),
+        Observation::Value(v) => Some(ok(*v, 1.0)),
+        Observation::Relative { value, target } => Some(ok(*value, target.abs())),
+        Observation::Values(v) => Some(!v.is_empty() && v.iter().all(|x| ok(*x, 1.0))),
+        _ => None,
+    }
+}
+
+/// `bound` as a fraction of `scale`; an open side stays open whatever the scale (`∞ · 0`
+/// would be NaN and fail every value).
+fn scaled(bound: f64, scale: f64) -> f64 {
+    if bound.is_infinite() {
+        bound
+    } else {
+        bound * scale
+    }
+}
+
+/// The verdicts of `part` on each of `observation`'s instances (see [`Criterion::Every`]);
+/// `None` if `observation` is not a list or `part` cannot judge an instance.
+fn every(part: &Criterion, observation: &Observation) -> Option<Vec<bool>> {
+    match observation {
+        Observation::Values(v) => v
+            .iter()
+            .map(|x| part.holds(&Observation::Value(*x)))
+            .collect(),
+        Observation::Each(v) => v.iter().map(|o| part.holds(o)).collect(),
         _ => None,
     }
 }
@@ -197,6 +296,7 @@ fn has_nan(observation: &Observation) -> bool {
         Observation::Relative { value, target } => value.is_nan() || target.is_nan(),
         Observation::Values(v) => v.iter().any(|x| x.is_nan()),
         Observation::Fact(_) => false,
+        Observation::Members { members, of } => members.iter().chain(of).any(|x| x.is_nan()),
         Observation::Each(v) => v.iter().any(has_nan),
     }
 }
@@ -230,8 +330,12 @@ impl Criterion {
                 remark,
                 ..
             } => format!("{rule} (ratio {}–{}); {remark}", num(*low), num(*high)),
-            // --- aec_rig section ---
-            Criterion::InRange { low, high, rule } => fill(rule, &[("low", *low), ("high", *high)]),
+            // --- the general criteria, shared by the sections ---
+            Criterion::InRange { low, high, rule }
+            | Criterion::Covers { low, high, rule }
+            | Criterion::Spans {
+                low, high, rule, ..
+            } => fill(rule, &[("low", *low), ("high", *high)]),
             Criterion::Below { bound, rule } | Criterion::Above { bound, rule } => {
                 fill(rule, &[("bound", *bound)])
             }
@@ -244,12 +348,16 @@ impl Criterion {
                 rule,
                 &[("target", *target), ("tolerance", 100.0 * tolerance)],
             ),
-            Criterion::Observed { rule } | Criterion::Not { rule, .. } => rule.clone().into_owned(),
+            Criterion::Observed { rule }
+            | Criterion::Not { rule, .. }
+            | Criterion::SameMembers { rule } => rule.clone().into_owned(),
+            Criterion::Includes { values, rule } => rule.replace("{values}", &listed(values)),
             Criterion::All { parts, joiner } | Criterion::Any { parts, joiner } => parts
                 .iter()
                 .map(Criterion::describe)
                 .collect::<Vec<_>>()
                 .join(joiner),
+            Criterion::Every { part, .. } => part.describe(),
         }
     }
 
@@ -273,12 +381,16 @@ impl Criterion {
                 },
                 Values(v),
             ) => v.len() == *count && v.iter().all(|r| (*low..*high).contains(r)),
-            // --- aec_rig section ---
+            // --- the general criteria, shared by the sections ---
             (Criterion::InRange { low, high, .. }, o) => {
-                return each_value(o, |v| *low <= v && v <= *high);
+                return each_value(o, |v, s| scaled(*low, s) <= v && v <= scaled(*high, s));
             }
-            (Criterion::Below { bound, .. }, o) => return each_value(o, |v| v < *bound),
-            (Criterion::Above { bound, .. }, o) => return each_value(o, |v| v > *bound),
+            (Criterion::Below { bound, .. }, o) => {
+                return each_value(o, |v, s| v < scaled(*bound, s));
+            }
+            (Criterion::Above { bound, .. }, o) => {
+                return each_value(o, |v, s| v > scaled(*bound, s));
+            }
             (Criterion::Near { tolerance, .. }, Relative { value, target }) => {
                 (value - target).abs() <= tolerance * target.abs()
             }
@@ -292,6 +404,40 @@ impl Criterion {
             (Criterion::All { parts, .. }, o) => each_part(parts, o)?.iter().all(|ok| *ok),
             (Criterion::Any { parts, .. }, o) => each_part(parts, o)?.iter().any(|ok| *ok),
             (Criterion::Not { part, .. }, o) => !part.holds(o)? && !has_nan(o),
+            (
+                Criterion::Spans {
+                    low,
+                    high,
+                    tolerance,
+                    ..
+                },
+                Values(v),
+            ) => {
+                let least = v.iter().copied().fold(f64::INFINITY, f64::min);
+                let largest = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+                !v.is_empty()
+                    && !has_nan(observation)
+                    && (least - low).abs() < *tolerance
+                    && (largest - high).abs() < *tolerance
+            }
+            // Every instance is judged, not only up to the first that fails, so that one
+            // given the wrong kind of observation is never hidden.
+            (Criterion::Includes { values, .. }, Observation::Members { members, .. }) => {
+                values.iter().all(|x| members.contains(x))
+            }
+            (Criterion::Covers { low, high, .. }, Observation::Members { members, of }) => of
+                .iter()
+                .filter(|x| (*low..=*high).contains(*x))
+                .all(|x| members.contains(x)),
+            (Criterion::SameMembers { .. }, Observation::Members { members, of }) => {
+                members.iter().all(|x| of.contains(x)) && of.iter().all(|x| members.contains(x))
+            }
+            (Criterion::Every { count, part }, o) => {
+                let each = every(part, o)?;
+                !each.is_empty()
+                    && count.is_none_or(|n| each.len() == n)
+                    && each.iter().all(|ok| *ok)
+            }
             _ => return None,
         })
     }
@@ -311,11 +457,21 @@ pub enum Observation {
     },
     /// Several numbers (ratios, one per refinement).
     Values(Vec<f64>),
-    // --- aec_rig section ---
+    // --- the general criteria, shared by the sections ---
     /// Whether a qualitative fact was observed on the traces.
     Fact(bool),
-    /// One observation per part of a [`Criterion::All`] or [`Criterion::Any`], in order.
+    /// One observation per part of a [`Criterion::All`] or [`Criterion::Any`], in order,
+    /// or one per instance of a [`Criterion::Every`].
     Each(Vec<Observation>),
+    /// The points of a grid (the speeds of a table) at which something held, and the
+    /// grid, for [`Criterion::Includes`], [`Criterion::Covers`] and
+    /// [`Criterion::SameMembers`].
+    Members {
+        /// Where it held.
+        members: Vec<f64>,
+        /// The grid.
+        of: Vec<f64>,
+    },
 }
 
 /// A measurement: the observation the verdict is decided on and the "ours" column.
@@ -439,7 +595,7 @@ mod tests {
         assert_eq!((c.verdict, c.ours.as_str()), (Verdict::Fails, "99.9×"));
     }
 
-    // --- aec_rig section ---
+    // --- the general criteria ---
     #[test]
     fn a_range_prints_its_bounds_where_the_rule_marks_them_and_judges_by_them() {
         let c = Criterion::InRange {
@@ -571,5 +727,165 @@ mod tests {
         assert_eq!(not.holds(&Observation::Value(0.9)), Some(false));
         // A NaN fails the part but is no evidence that the reading fails.
         assert_eq!(not.holds(&Observation::Value(f64::NAN)), Some(false));
+    }
+
+    #[test]
+    fn a_bound_relative_to_a_measured_target_prints_in_percent_and_scales_by_the_target() {
+        let c = Criterion::Below {
+            bound: 0.01,
+            rule: "late RMS below {bound:%} % of open loop".into(),
+        };
+        assert_eq!(c.describe(), "late RMS below 1 % of open loop");
+        let rel = |value, target| Observation::Relative { value, target };
+        assert_eq!(c.holds(&rel(0.0199, 2.0)), Some(true));
+        assert_eq!(c.holds(&rel(0.02, 2.0)), Some(false));
+        // The target's sign does not turn the bound over.
+        assert_eq!(c.holds(&rel(0.0199, -2.0)), Some(true));
+        assert_eq!(c.holds(&rel(f64::NAN, 2.0)), Some(false));
+        assert_eq!(c.holds(&rel(0.0, f64::NAN)), Some(false));
+        let c = Criterion::InRange {
+            low: f64::NEG_INFINITY,
+            high: 1e-9,
+            rule: "no increase beyond {high:e} ‖φ(0)‖".into(),
+        };
+        assert_eq!(c.describe(), "no increase beyond 1e-9 ‖φ(0)‖");
+        assert_eq!(c.holds(&rel(1e-9, 1.0)), Some(true));
+        assert_eq!(c.holds(&rel(2.1e-9, 2.0)), Some(false));
+        // An open side stays open on a zero target (∞ · 0 is not a bound).
+        assert_eq!(c.holds(&rel(0.0, 0.0)), Some(true));
+        let c = Criterion::InRange {
+            low: 0.05,
+            high: f64::INFINITY,
+            rule: "not good (above {low:%} % of open loop, or unstable)".into(),
+        };
+        assert_eq!(
+            c.describe(),
+            "not good (above 5 % of open loop, or unstable)"
+        );
+        assert_eq!(c.holds(&Observation::Value(f64::INFINITY)), Some(true));
+        assert_eq!(c.holds(&Observation::Value(0.0499)), Some(false));
+        // The percent form rounds away the floating-point noise of 100 · x.
+        let c = Criterion::Below {
+            bound: 1e-4,
+            rule: "within {bound:%} %".into(),
+        };
+        assert_eq!(c.describe(), "within 0.01 %");
+    }
+
+    #[test]
+    fn a_span_needs_both_ends_reached_to_the_reading_s_rounding() {
+        let c = Criterion::Spans {
+            low: 3.0,
+            high: 33.0,
+            tolerance: 1e-6,
+            rule: "spans [{low}, {high}] rad/s".into(),
+        };
+        assert_eq!(c.describe(), "spans [3, 33] rad/s");
+        let values = |v: &[f64]| Observation::Values(v.to_vec());
+        assert_eq!(c.holds(&values(&[3.0, 33.0 - 1e-7])), Some(true));
+        // The ends are the least and the largest, in whatever order they come.
+        assert_eq!(c.holds(&values(&[18.0, 33.0, 3.0])), Some(true));
+        assert_eq!(c.holds(&values(&[3.0, 32.99])), Some(false));
+        assert_eq!(c.holds(&values(&[2.9, 33.0])), Some(false));
+        assert_eq!(c.holds(&values(&[3.0])), Some(false));
+        assert_eq!(c.holds(&values(&[])), Some(false));
+        assert_eq!(c.holds(&values(&[3.0, f64::NAN, 33.0])), Some(false));
+        assert_eq!(c.holds(&Observation::Value(3.0)), None);
+    }
+
+    #[test]
+    fn every_instance_must_hold_and_a_declared_count_must_be_met() {
+        let c = Criterion::Every {
+            count: Some(2),
+            part: Box::new(Criterion::Below {
+                bound: 0.05,
+                rule: "both below {bound:%} % of open loop".into(),
+            }),
+        };
+        assert_eq!(c.describe(), "both below 5 % of open loop");
+        let values = |v: &[f64]| Observation::Values(v.to_vec());
+        assert_eq!(c.holds(&values(&[0.01, 0.04])), Some(true));
+        assert_eq!(c.holds(&values(&[0.01, f64::INFINITY])), Some(false));
+        // One lost measurement fails the claim, though what is left holds.
+        assert_eq!(c.holds(&values(&[0.01])), Some(false));
+        assert_eq!(c.holds(&values(&[0.01, 0.02, 0.03])), Some(false));
+        // Instances of another kind: each judged as the part judges it.
+        let rel = |value| Observation::Relative { value, target: 1.0 };
+        assert_eq!(
+            c.holds(&Observation::Each(vec![rel(0.01), rel(0.02)])),
+            Some(true)
+        );
+        assert_eq!(
+            c.holds(&Observation::Each(vec![rel(0.01), rel(0.2)])),
+            Some(false)
+        );
+        // A failing instance does not hide a later one of the wrong kind.
+        assert_eq!(
+            c.holds(&Observation::Each(vec![rel(0.2), Observation::Fact(true)])),
+            None
+        );
+        let any_count = Criterion::Every {
+            count: None,
+            part: Box::new(Criterion::Observed {
+                rule: "completes".into(),
+            }),
+        };
+        let facts =
+            |v: &[bool]| Observation::Each(v.iter().map(|f| Observation::Fact(*f)).collect());
+        assert_eq!(any_count.holds(&facts(&[true, true, true])), Some(true));
+        assert_eq!(any_count.holds(&facts(&[true, false])), Some(false));
+        // None observed shows nothing.
+        assert_eq!(any_count.holds(&facts(&[])), Some(false));
+        assert_eq!(any_count.holds(&Observation::Fact(true)), None);
+    }
+
+    #[test]
+    fn set_criteria_judge_the_grid_points_at_which_something_held() {
+        let grid = vec![2.0, 4.0, 8.0, 20.0, 30.0, 40.0, 100.0];
+        let at = |members: &[f64]| Observation::Members {
+            members: members.to_vec(),
+            of: grid.clone(),
+        };
+        let c = Criterion::Includes {
+            values: vec![20.0, 30.0, 40.0],
+            rule: "stable at {values} rad/s".into(),
+        };
+        assert_eq!(c.describe(), "stable at 20, 30 and 40 rad/s");
+        assert_eq!(c.holds(&at(&[20.0, 30.0, 40.0])), Some(true));
+        assert_eq!(c.holds(&at(&[20.0, 40.0, 100.0])), Some(false));
+        assert_eq!(c.holds(&Observation::Values(vec![20.0])), None);
+        let c = Criterion::Includes {
+            values: vec![8.0],
+            rule: "unstable at {values} rad/s".into(),
+        };
+        assert_eq!(c.describe(), "unstable at 8 rad/s");
+        let c = Criterion::Covers {
+            low: 4.0,
+            high: 40.0,
+            rule: "every table speed in {low}–{high} rad/s".into(),
+        };
+        assert_eq!(c.describe(), "every table speed in 4–40 rad/s");
+        // The band's ends are in it; points outside it do not matter.
+        assert_eq!(c.holds(&at(&[4.0, 8.0, 20.0, 30.0, 40.0])), Some(true));
+        assert_eq!(c.holds(&at(&[4.0, 8.0, 20.0, 30.0])), Some(false));
+        let sub = |members: &[f64], of: &[f64]| Observation::Members {
+            members: members.to_vec(),
+            of: of.to_vec(),
+        };
+        let all = Criterion::Covers {
+            low: f64::NEG_INFINITY,
+            high: f64::INFINITY,
+            rule: "at every speed K2 = 0 rejects".into(),
+        };
+        assert_eq!(all.describe(), "at every speed K2 = 0 rejects");
+        assert_eq!(all.holds(&sub(&[2.0, 4.0, 8.0], &[4.0, 8.0])), Some(true));
+        assert_eq!(all.holds(&sub(&[2.0, 4.0], &[4.0, 8.0])), Some(false));
+        let same = Criterion::SameMembers {
+            rule: "agrees".into(),
+        };
+        assert_eq!(same.holds(&sub(&[1.0, 2.0], &[2.0, 1.0])), Some(true));
+        assert_eq!(same.holds(&sub(&[1.0, 2.0], &[1.0])), Some(false));
+        assert_eq!(same.holds(&sub(&[1.0], &[1.0, 2.0])), Some(false));
+        assert_eq!(percent(0.001), "0.1 %");
     }
 }
