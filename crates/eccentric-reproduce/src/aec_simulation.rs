@@ -292,19 +292,10 @@ fn measure(
             Some((h, gap))
         })
         .collect();
-    let ratios: Vec<f64> = gaps.windows(2).map(|w| w[0].1 / w[1].1).collect();
+    let (text, ratios) = crate::refinement(&gaps);
     let order = Measurement {
         ours: format!(
-            "max over the run of |θ̂_sampled − θ̂_continuous|: {}; ratios {}; θ̂(10 s): sampled at 1 ms {theta_end:.5}, continuous {theta_cont:.5}",
-            gaps.iter()
-                .map(|(h, g)| format!("{g:.2e} at h = {} ms", h * 1e3))
-                .collect::<Vec<_>>()
-                .join(", "),
-            ratios
-                .iter()
-                .map(|r| format!("{r:.2}"))
-                .collect::<Vec<_>>()
-                .join(", ")
+            "max over the run of |θ̂_sampled − θ̂_continuous|: {text}; θ̂(10 s): sampled at 1 ms {theta_end:.5}, continuous {theta_cont:.5}"
         ),
         observation: Observation::Values(ratios),
     };

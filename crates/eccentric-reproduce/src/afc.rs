@@ -1056,20 +1056,9 @@ fn theory_claims(out: &mut Part<'_>, res: &ScenarioResult) -> [Measured<Measurem
             gaps.push((h, gap));
         }
         conv_plot.push((0.0, ct.clone(), cth.iter().map(|v| v[0]).collect()));
-        let ratios: Vec<f64> = gaps.windows(2).map(|w| w[0].1 / w[1].1).collect();
+        let (text, ratios) = crate::refinement(&gaps);
         Ok(Measurement {
-            ours: format!(
-                "max over [0, {horizon}] s of ‖θ_sampled − θ_continuous‖: {}; ratios {}",
-                gaps.iter()
-                    .map(|(h, g)| format!("{g:.2e} at h = {} ms", h * 1e3))
-                    .collect::<Vec<_>>()
-                    .join(", "),
-                ratios
-                    .iter()
-                    .map(|r| format!("{r:.2}"))
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            ),
+            ours: format!("max over [0, {horizon}] s of ‖θ_sampled − θ_continuous‖: {text}"),
             observation: Observation::Values(ratios),
         })
     })();

@@ -151,6 +151,26 @@ impl Collector<'_> {
 
 /// Draws `panels` into `file` in the report folder: the figure to link, or the note
 /// that says why it could not be drawn.
+/// The gaps of a refinement study (`(h, gap)` a sample time, finest last) as the report
+/// prints them, "1.23e-4 at h = 1 ms, …; ratios 2.01, …", and the ratios of successive
+/// gaps, on which a convergence claim is judged.
+pub(crate) fn refinement(gaps: &[(f64, f64)]) -> (String, Vec<f64>) {
+    let ratios: Vec<f64> = gaps.windows(2).map(|w| w[0].1 / w[1].1).collect();
+    let text = format!(
+        "{}; ratios {}",
+        gaps.iter()
+            .map(|(h, g)| format!("{g:.2e} at h = {} ms", h * 1e3))
+            .collect::<Vec<_>>()
+            .join(", "),
+        ratios
+            .iter()
+            .map(|r| format!("{r:.2}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    (text, ratios)
+}
+
 pub(crate) fn draw_figure(
     results: &Results,
     file: &str,

@@ -17,7 +17,7 @@ use eccentric::repetitive::{RepetitiveConfig, RepetitiveState};
 use eccentric::{AfcInput, Compensator, FaultKind, FaultState, Mode, VelocityInput};
 use eccentric_sim::controller::{AFC_MAX_ORDER, AfcForm, Controller, Sample, Trigger};
 use eccentric_sim::scenario::{ControllerKind, HarmonicAfc, Scenario};
-use eccentric_sim::simulate::simulate;
+use eccentric_sim::simulate::{Simulated, simulate};
 use eccentric_sim::trace::{ColumnSpec, TimeResponse};
 use std::path::Path;
 
@@ -553,6 +553,38 @@ fn the_aec_simulation_is_the_core_called_directly() {
     let s = scenario("aec-simulation.toml");
     let c = &s.controllers[0];
     let ours = s.run_one(c);
+    let direct = assert_is_the_core(&s, c, &ours);
+    assert!(ours.stop.is_none());
+    assert_eq!(ours.trace.len(), 10_001);
+    assert_eq!(ours, direct, "bit for bit");
+    // The switch at compensate_after = 5 s went through set_mode: s = 0, then 1.
+    let mode = ours.trace.column("s").unwrap();
+    assert_eq!((mode[4999], mode[5000]), (0.0, 1.0));
+}
+
+/// The scenario files of `scenarios/<folder>`, sorted; at least `least` of them.
+fn scenario_files(folder: &str, least: usize) -> Vec<std::path::PathBuf> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../scenarios")
+        .join(folder);
+    let mut files: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    files.sort();
+    assert!(files.len() >= least, "{files:?}");
+    files
+}
+
+/// `ours` is the run of `c`'s core compensators called directly, by the oracle: the same
+/// header (names, units, labels), the same CSV bytes and the same stop. Returns the
+/// oracle's run.
+fn assert_is_the_core(
+    s: &Scenario,
+    c: &eccentric_sim::scenario::ControllerSpec,
+    ours: &Simulated,
+) -> Simulated {
     let mut oracle = Oracle::new(&c.kind);
     let direct = simulate(
         s.plant.plant(),
@@ -561,46 +593,25 @@ fn the_aec_simulation_is_the_core_called_directly() {
         &mut oracle,
         &s.simulation,
     );
-    assert!(ours.stop.is_none());
-    assert_eq!(ours.trace.len(), 10_001);
-    assert_eq!(ours.trace.specs(), direct.trace.specs());
-    assert_eq!(ours, direct, "bit for bit");
-    // The switch at compensate_after = 5 s went through set_mode: s = 0, then 1.
-    let mode = ours.trace.column("s").unwrap();
-    assert_eq!((mode[4999], mode[5000]), (0.0, 1.0));
+    let what = format!("{} / {}", s.name, c.name);
+    assert_eq!(ours.trace.specs(), direct.trace.specs(), "{what}");
+    assert_eq!(ours.stop, direct.stop, "{what}");
+    assert!(
+        csv(&ours.trace) == csv(&direct.trace),
+        "{what}: CSV differs"
+    );
+    direct
 }
 
 /// Every scenario shipped, every compensator: the same header (names, units, labels) and
 /// the same CSV bytes, and the same stop.
 #[test]
 fn every_scenario_trace_is_the_core_called_directly() {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios");
-    let mut files: Vec<_> = std::fs::read_dir(&dir)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
-        .collect();
-    files.sort();
-    assert!(files.len() >= 16, "{files:?}");
     let mut runs = 0;
-    for file in files {
+    for file in scenario_files("", 16) {
         let s = Scenario::from_file(&file).unwrap();
         for (c, ours) in s.controllers.iter().zip(s.run()) {
-            let mut oracle = Oracle::new(&c.kind);
-            let direct = simulate(
-                s.plant.plant(),
-                &s.reference,
-                s.sensor,
-                &mut oracle,
-                &s.simulation,
-            );
-            let what = format!("{} / {}", s.name, c.name);
-            assert_eq!(ours.result.trace.specs(), direct.trace.specs(), "{what}");
-            assert_eq!(ours.result.stop, direct.stop, "{what}");
-            assert!(
-                csv(&ours.result.trace) == csv(&direct.trace),
-                "{what}: CSV differs"
-            );
+            assert_is_the_core(&s, c, &ours.result);
             runs += 1;
         }
     }
@@ -612,16 +623,8 @@ fn every_scenario_trace_is_the_core_called_directly() {
 /// Only those controllers: the others are the paper scenarios' kinds, checked above.
 #[test]
 fn every_suite_table_and_harmonic_afc_is_the_core_called_directly() {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/suite");
-    let mut files: Vec<_> = std::fs::read_dir(&dir)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
-        .collect();
-    files.sort();
-    assert!(files.len() >= 14, "{files:?}");
     let (mut tables, mut afcs) = (0, 0);
-    for file in files {
+    for file in scenario_files("suite", 14) {
         let s = Scenario::from_file(&file).unwrap();
         for c in &s.controllers {
             match c.kind {
@@ -629,22 +632,7 @@ fn every_suite_table_and_harmonic_afc_is_the_core_called_directly() {
                 ControllerKind::HarmonicAfc { .. } => afcs += 1,
                 _ => continue,
             }
-            let ours = s.run_one(c);
-            let mut oracle = Oracle::new(&c.kind);
-            let direct = simulate(
-                s.plant.plant(),
-                &s.reference,
-                s.sensor,
-                &mut oracle,
-                &s.simulation,
-            );
-            let what = format!("{} / {}", s.name, c.name);
-            assert_eq!(ours.trace.specs(), direct.trace.specs(), "{what}");
-            assert_eq!(ours.stop, direct.stop, "{what}");
-            assert!(
-                csv(&ours.trace) == csv(&direct.trace),
-                "{what}: CSV differs"
-            );
+            assert_is_the_core(&s, c, &s.run_one(c));
         }
     }
     assert!(
