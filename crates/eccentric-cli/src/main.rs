@@ -16,7 +16,11 @@
 
 use clap::{Parser, Subcommand};
 use eccentric_reproduce::{ReproduceError, Verdict};
-use eccentric_sim::output::{OutputError, prepare_output_dir, summary_table, write_outputs};
+use eccentric_sim::metrics::streaming::Rows;
+use eccentric_sim::output::{
+    OutputError, prepare_output_dir, streamed_summary_table, summary_table, write_outputs,
+    write_streamed_outputs,
+};
 use eccentric_sim::scenario::{Scenario, ScenarioError};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -51,6 +55,10 @@ enum Command {
         /// that no earlier run listed (without it the folder is refused).
         #[arg(long)]
         force: bool,
+        /// `none`: keep no trace; write only metrics.json (no CSV, no figure), its
+        /// metrics accumulated as the run goes, in memory constant in the duration.
+        #[arg(long, value_enum, default_value = "all")]
+        trace: sweep::TraceChoice,
     },
     /// Run every scenario under the scenarios folder and write DIR/report.md with each
     /// paper claim, the paper's value, ours and whether it holds.
@@ -126,7 +134,8 @@ fn main() -> ExitCode {
             out,
             quiet,
             force,
-        } => run(&file, &out, quiet, force),
+            trace,
+        } => run(&file, &out, quiet, force, trace),
         Command::Reproduce {
             out,
             scenarios,
@@ -163,29 +172,54 @@ fn output_failure(context: &str, e: OutputError) -> Failure {
     }
 }
 
-fn run(file: &Path, out: &Path, quiet: bool, force: bool) -> Result<(), Failure> {
+fn run(
+    file: &Path,
+    out: &Path,
+    quiet: bool,
+    force: bool,
+    trace: sweep::TraceChoice,
+) -> Result<(), Failure> {
     let scenario = Scenario::from_file(file)?;
     // Before simulating: a folder that cannot be written fails now, not after the run.
     prepare_output_dir(out, force).map_err(|e| output_failure("preparing the output folder", e))?;
     let start = Instant::now();
-    let runs = scenario.run();
-    let written = write_outputs(&scenario, &runs, out)
-        .map_err(|e| output_failure("writing the outputs", e))?;
-    if !quiet {
-        print!("{}", summary_table(&scenario, &runs));
-        println!(
-            "ran {} controller(s) in {:.2} s; wrote {} file(s) to {}",
-            runs.len(),
-            start.elapsed().as_secs_f64(),
+    let (table, files, stops) = if trace == sweep::TraceChoice::None {
+        let runs = scenario.run_with(|| scenario.streamed(Rows::Finite));
+        let written = write_streamed_outputs(&scenario, &runs, out)
+            .map_err(|e| output_failure("writing the outputs", e))?;
+        let stops: Vec<_> = runs
+            .iter()
+            .map(|r| (r.controller.clone(), r.result.stop.clone()))
+            .collect();
+        (
+            streamed_summary_table(&scenario, &runs),
             written.files.len(),
+            stops,
+        )
+    } else {
+        let runs = scenario.run();
+        let written = write_outputs(&scenario, &runs, out)
+            .map_err(|e| output_failure("writing the outputs", e))?;
+        let stops: Vec<_> = runs
+            .iter()
+            .map(|r| (r.controller.clone(), r.result.stop.clone()))
+            .collect();
+        (summary_table(&scenario, &runs), written.files.len(), stops)
+    };
+    if !quiet {
+        print!("{table}");
+        println!(
+            "ran {} controller(s) in {:.2} s; wrote {files} file(s) to {}",
+            stops.len(),
+            start.elapsed().as_secs_f64(),
             out.display()
         );
     }
-    for r in &runs {
-        if let Some(stop) = &r.result.stop {
+    for (controller, stop) in &stops {
+        if let Some(stop) = stop {
             eprintln!(
-                "warning: `{}` stopped at t = {} s: {}",
-                r.controller, stop.t, stop.reason
+                "warning: `{controller}` stopped at t = {} s: {}",
+                stop.t, stop.reason
             );
         }
     }

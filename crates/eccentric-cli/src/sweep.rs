@@ -9,12 +9,13 @@ use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
 use std::time::Instant;
 
-/// Which traces a sweep writes.
+/// Which traces a run or a sweep keeps.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub(crate) enum TraceChoice {
-    /// Metrics only (the default).
+    /// No trace: the metrics are accumulated as the run goes, in memory constant in its
+    /// duration (the default of `sweep`).
     None,
-    /// Every run's trace, as DIR/traces/<point>/<controller>.csv.
+    /// Every run's trace (the default of `run`; `sweep` writes them under DIR/traces/).
     All,
 }
 

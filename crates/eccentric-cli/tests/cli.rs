@@ -76,6 +76,90 @@ fn run_writes_traces_metrics_and_plots() {
     );
 }
 
+/// `--trace none`: only `metrics.json` (an earlier run's CSV and figure in the folder are
+/// removed as outputs no longer written), the same numbers as with the trace (the
+/// variances to 1e-12 relative, the rest bit for bit), `error_orders` unavailable, and
+/// the same summary table on stdout.
+#[test]
+fn trace_none_writes_only_the_metrics_and_the_same_numbers() {
+    let (all, none) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let file = repo("scenarios/aec-simulation.toml");
+    let run = |dir: &Path, extra: &[&str]| {
+        let mut args = vec![
+            "run",
+            file.to_str().unwrap(),
+            "--out",
+            dir.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        let o = eccentric(&args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8_lossy(&o.stdout).into_owned()
+    };
+    let table_all = run(all.path(), &[]);
+    // A traced run first in the folder: its CSV and PNG must go.
+    run(none.path(), &[]);
+    let table_none = run(none.path(), &["--trace", "none"]);
+    assert_eq!(
+        files_in(none.path()),
+        [".eccentric-outputs", "metrics.json"]
+    );
+    // The summary table: every line but the last (the timing and the file count).
+    let body = |s: &str| {
+        s.lines()
+            .rev()
+            .skip(1)
+            .map(str::to_owned)
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(body(&table_all), body(&table_none));
+    assert!(table_none.contains("wrote 1 file(s)"), "{table_none}");
+
+    let read = |d: &Path| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(d.join("metrics.json")).unwrap()).unwrap()
+    };
+    let (a, b) = (read(all.path()), read(none.path()));
+    let (qa, qb) = (&a["controllers"]["aec"], &b["controllers"]["aec"]);
+    assert_eq!(qa["samples"], qb["samples"]);
+    assert_eq!(qa["samples"], 10_001);
+    assert_eq!(qa["final"], qb["final"]);
+    let mut windows = vec![("whole", &qa["whole"], &qb["whole"])];
+    for (name, w) in qa["windows"].as_object().unwrap() {
+        windows.push((name, w, &qb["windows"][name]));
+    }
+    assert_eq!(windows.len(), 3, "the whole run and two windows");
+    for (name, wa, wb) in windows {
+        // The traced run computes the spectrum (the whole run's reverses, so it gives
+        // its own reason; the two windows list orders).
+        assert!(
+            wa["error_orders"]["strongest"].is_array() || name == "whole",
+            "{name}: the traced run lists orders"
+        );
+        assert_ne!(wa["error_orders"], wb["error_orders"], "{name}");
+        assert_eq!(
+            wb["error_orders"]["unavailable"]
+                .as_str()
+                .unwrap_or_default(),
+            "error_orders needs the whole trace: run with --trace all to compute it",
+            "{name}"
+        );
+        let (oa, ob) = (wa.as_object().unwrap(), wb.as_object().unwrap());
+        assert_eq!(
+            oa.keys().collect::<Vec<_>>(),
+            ob.keys().collect::<Vec<_>>(),
+            "{name}"
+        );
+        for (q, va) in oa.iter().filter(|(q, _)| *q != "error_orders") {
+            let (x, y) = (va.as_f64().unwrap(), ob[q].as_f64().unwrap());
+            if q.ends_with("_variance") {
+                assert!((x - y).abs() <= 1e-12 * x.abs(), "{name}.{q}: {x:e} {y:e}");
+            } else {
+                assert_eq!(x.to_bits(), y.to_bits(), "{name}.{q}: {x:e} {y:e}");
+            }
+        }
+    }
+}
+
 #[test]
 fn identical_runs_give_identical_files() {
     let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());

@@ -17,6 +17,8 @@
 //! (the finite ones, see [`crate::output`]), so every statistic sees the same samples. The error is the `error` column (`v_d − v`) of a
 //! velocity plant and the output `y` of an output-regulation plant.
 
+pub mod streaming;
+
 use crate::trace::TimeResponse;
 use serde::Serialize;
 

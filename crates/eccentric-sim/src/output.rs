@@ -19,6 +19,7 @@
 //! of the CSV, the metrics and the plots alike; `metrics.json` gives their number
 //! (`rows_left_out`) beside the stop reason, so every number it holds is finite or `null`.
 
+use crate::metrics::streaming::Streamed;
 use crate::metrics::{Quantifiers, error_column, quantifiers};
 use crate::plant::PlantKind;
 use crate::plot::{PanelPlot, Series, write_png};
@@ -219,6 +220,20 @@ fn window_metrics(trace: &TimeResponse, start: f64, end: f64) -> Value {
     v
 }
 
+/// What [`error_orders`] says of a run that kept no trace: the order spectrum resamples
+/// the error over the angle of the whole window, which a stream does not keep.
+pub const ORDERS_NEED_THE_TRACE: &str =
+    "error_orders needs the whole trace: run with --trace all to compute it";
+
+/// What `metrics.json` says of one run, from its trace or its streamed metrics.
+struct RunValues {
+    samples: usize,
+    left_out: usize,
+    whole: Value,
+    windows: serde_json::Map<String, Value>,
+    last: serde_json::Map<String, Value>,
+}
+
 /// The metrics of one run: the whole run, each named window, and the last values of
 /// the compensator's telemetry.
 pub fn run_metrics(scenario: &Scenario, run: &Run) -> Value {
@@ -238,20 +253,75 @@ pub fn run_metrics(scenario: &Scenario, run: &Run) -> Value {
             last.insert(spec.name.to_string(), json!(v));
         }
     }
-    let cost = scenario.controller(&run.controller).map(|c| c.kind.cost());
+    let values = RunValues {
+        samples: trace.len(),
+        left_out,
+        whole,
+        windows,
+        last,
+    };
+    run_value(scenario, &run.controller, run.result.stop.as_ref(), values)
+}
+
+/// [`run_metrics`] of a run that kept no trace, from its streamed metrics (made by
+/// [`Scenario::streamed`] with [`crate::metrics::streaming::Rows::Finite`]): the same
+/// keys and numbers (the variances to rounding, see [`crate::metrics::streaming`]), but
+/// each window's `error_orders`, which needs the trace, says so
+/// ([`ORDERS_NEED_THE_TRACE`]) instead of listing orders.
+pub fn streamed_run_metrics(scenario: &Scenario, run: &Run<Streamed>) -> Value {
+    let m = &run.result.trace;
+    // The trace-based metrics list orders for a trace with an angle and an error.
+    let orders = m.specs().iter().any(|s| s.name == "position") && m.error_column() == "error";
+    let window = |q: Quantifiers| {
+        let mut v = json!(q);
+        if orders {
+            v["error_orders"] = json!({ "unavailable": ORDERS_NEED_THE_TRACE });
+        }
+        v
+    };
+    let mut windows = serde_json::Map::new();
+    for (i, w) in scenario.windows.iter().enumerate() {
+        if let Some(q) = m.window(i) {
+            windows.insert(w.name.clone(), window(q));
+        }
+    }
+    let mut last = serde_json::Map::new();
+    let base = crate::simulate::base_columns(scenario.plant_kind()).len();
+    for spec in m.specs().iter().skip(base) {
+        if let Some(v) = m.last(&spec.name) {
+            last.insert(spec.name.to_string(), json!(v));
+        }
+    }
+    let values = RunValues {
+        samples: m.samples(),
+        left_out: m.left_out(),
+        whole: window(m.whole()),
+        windows,
+        last,
+    };
+    run_value(scenario, &run.controller, run.result.stop.as_ref(), values)
+}
+
+fn run_value(
+    scenario: &Scenario,
+    controller: &str,
+    stop: Option<&crate::simulate::Stop>,
+    v: RunValues,
+) -> Value {
+    let cost = scenario.controller(controller).map(|c| c.kind.cost());
     json!({
         "calibration_time_s": cost.as_ref().and_then(|c| c.calibration_time),
         "table_rms_error": cost.as_ref().and_then(|c| c.table_rms_error),
         "table_relative_error": cost.as_ref().and_then(|c| c.table_relative_error),
         "memory_bytes": cost.as_ref().map(|c| c.memory_bytes),
-        "completed": run.result.stop.is_none(),
-        "stopped_at": run.result.stop.as_ref().map(|s| s.t),
-        "stop_reason": run.result.stop.as_ref().map(|s| s.reason.to_string()),
-        "samples": trace.len(),
-        "rows_left_out": left_out,
-        "whole": whole,
-        "windows": windows,
-        "final": last,
+        "completed": stop.is_none(),
+        "stopped_at": stop.map(|s| s.t),
+        "stop_reason": stop.map(|s| s.reason.to_string()),
+        "samples": v.samples,
+        "rows_left_out": v.left_out,
+        "whole": v.whole,
+        "windows": v.windows,
+        "final": v.last,
     })
 }
 
@@ -261,13 +331,32 @@ pub fn metrics_json(scenario: &Scenario, runs: &[Run]) -> Value {
     for r in runs {
         controllers.insert(r.controller.clone(), run_metrics(scenario, r));
     }
+    let error = runs.first().map(|r| error_column(&r.result.trace));
+    metrics_value(scenario, error, controllers)
+}
+
+/// [`metrics_json`] of runs that kept no trace (see [`streamed_run_metrics`]).
+pub fn streamed_metrics_json(scenario: &Scenario, runs: &[Run<Streamed>]) -> Value {
+    let mut controllers = serde_json::Map::new();
+    for r in runs {
+        controllers.insert(r.controller.clone(), streamed_run_metrics(scenario, r));
+    }
+    let error = runs.first().map(|r| r.result.trace.error_column());
+    metrics_value(scenario, error, controllers)
+}
+
+fn metrics_value(
+    scenario: &Scenario,
+    error_column: Option<&str>,
+    controllers: serde_json::Map<String, Value>,
+) -> Value {
     json!({
         "scenario": scenario.name,
         "description": scenario.description,
         "source": scenario.source.display().to_string(),
         "duration": scenario.simulation.duration,
         "sample_time": scenario.simulation.sample_time,
-        "error_column": runs.first().map(|r| error_column(&r.result.trace)),
+        "error_column": error_column,
         "controllers": controllers,
     })
 }
@@ -548,6 +637,29 @@ fn write_staged(
     Ok(files)
 }
 
+/// Writes `metrics.json` of runs that kept no trace into `dir` (created if needed), with
+/// the same all-or-nothing staging as [`write_outputs`]. There is no CSV and no figure:
+/// both are drawn from the trace.
+pub fn write_streamed_outputs(
+    scenario: &Scenario,
+    runs: &[Run<Streamed>],
+    dir: &Path,
+) -> Result<Written, OutputError> {
+    write_all_or_nothing(dir, &scenario.name, |staging| {
+        let json = PathBuf::from("metrics.json");
+        let path = staging.join(&json);
+        let text =
+            serde_json::to_string_pretty(&streamed_metrics_json(scenario, runs)).map_err(|e| {
+                OutputError::Io {
+                    path: path.clone(),
+                    source: e.into(),
+                }
+            })?;
+        std::fs::write(&path, text + "\n").map_err(io(&path))?;
+        Ok(vec![json])
+    })
+}
+
 fn row(name: &str, q: &Quantifiers, stop: Option<f64>) -> String {
     let mut s = format!(
         "{name:<16} {:>10.4e} {:>10.4e} {:>10.4e} {:>10.4e} {:>10.4e} {:>10.4e} {:>10.4e} {:>10.4e}",
@@ -569,10 +681,53 @@ fn row(name: &str, q: &Quantifiers, stop: Option<f64>) -> String {
 /// A plain-text summary of the Table II quantifiers, one line per compensator and
 /// window.
 pub fn summary_table(scenario: &Scenario, runs: &[Run]) -> String {
-    let mut out = String::new();
     let e = runs
         .first()
         .map_or("error", |r| error_column(&r.result.trace));
+    let mut out = summary_header(scenario, e);
+    for r in runs {
+        let (trace, _) = r.result.trace.finite_rows();
+        let trace = trace.as_ref();
+        let end = trace.t().last().copied().unwrap_or(0.0);
+        let windows = scenario
+            .windows
+            .iter()
+            .map(|w| quantifiers(trace, w.start, w.end));
+        summary_rows(&mut out, scenario, r, quantifiers(trace, 0.0, end), windows);
+    }
+    out
+}
+
+/// [`summary_table`] of runs that kept no trace, from their streamed metrics.
+pub fn streamed_summary_table(scenario: &Scenario, runs: &[Run<Streamed>]) -> String {
+    let e = runs
+        .first()
+        .map_or("error", |r| r.result.trace.error_column());
+    let mut out = summary_header(scenario, e);
+    for r in runs {
+        let m = &r.result.trace;
+        let windows = (0..scenario.windows.len()).filter_map(|i| m.window(i));
+        summary_rows(&mut out, scenario, r, m.whole(), windows);
+    }
+    out
+}
+
+fn summary_rows<R>(
+    out: &mut String,
+    scenario: &Scenario,
+    run: &Run<R>,
+    whole: Quantifiers,
+    windows: impl Iterator<Item = Quantifiers>,
+) {
+    let stop = run.result.stop.as_ref().map(|s| s.t);
+    let _ = writeln!(out, "{}", row(&run.controller, &whole, stop));
+    for (w, q) in scenario.windows.iter().zip(windows) {
+        let _ = writeln!(out, "{}", row(&format!("  [{}]", w.name), &q, None));
+    }
+}
+
+fn summary_header(scenario: &Scenario, e: &str) -> String {
+    let mut out = String::new();
     let _ = writeln!(out, "scenario {}", scenario.name);
     let _ = writeln!(
         out,
@@ -587,27 +742,5 @@ pub fn summary_table(scenario: &Scenario, runs: &[Run]) -> String {
         "mean u",
         "var u"
     );
-    for r in runs {
-        let (trace, _) = r.result.trace.finite_rows();
-        let trace = trace.as_ref();
-        let end = trace.t().last().copied().unwrap_or(0.0);
-        let stop = r.result.stop.as_ref().map(|s| s.t);
-        let _ = writeln!(
-            out,
-            "{}",
-            row(&r.controller, &quantifiers(trace, 0.0, end), stop)
-        );
-        for w in &scenario.windows {
-            let _ = writeln!(
-                out,
-                "{}",
-                row(
-                    &format!("  [{}]", w.name),
-                    &quantifiers(trace, w.start, w.end),
-                    None
-                )
-            );
-        }
-    }
     out
 }

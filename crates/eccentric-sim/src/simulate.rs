@@ -30,7 +30,7 @@ use crate::ode::{Integrator, OdeError, Solver};
 use crate::plant::{Plant, PlantKind, PlantSignals};
 use crate::reference::Reference;
 use crate::sensor::{Measured, Sensor, SensorConfig};
-use crate::trace::{ColumnSpec, TimeResponse};
+use crate::trace::{ColumnSpec, Record, TimeResponse};
 
 /// Timing and integration settings of a run.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -166,11 +166,11 @@ impl std::fmt::Display for StopReason {
     }
 }
 
-/// The result of [`simulate`].
+/// The result of [`simulate`] (a trace) or [`simulate_into`] (what the [`Record`] kept).
 #[derive(Debug, Clone, PartialEq)]
-pub struct Simulated {
+pub struct Simulated<R = TimeResponse> {
     /// The recorded samples (up to the stop, if any).
-    pub trace: TimeResponse,
+    pub trace: R,
     /// Set if the run ended early.
     pub stop: Option<Stop>,
 }
@@ -277,10 +277,30 @@ pub fn simulate(
     controller: &mut dyn Controller,
     sim: &Simulation,
 ) -> Simulated {
+    simulate_into(
+        plant,
+        reference,
+        sensor,
+        controller,
+        sim,
+        TimeResponse::default(),
+    )
+}
+
+/// [`simulate`], each row handed to `record` instead of a trace (the same rows, in the
+/// same order).
+pub fn simulate_into<R: Record>(
+    plant: &dyn Plant,
+    reference: &Reference,
+    sensor: SensorConfig,
+    controller: &mut dyn Controller,
+    sim: &Simulation,
+    record: R,
+) -> Simulated<R> {
     if let Trigger::Angle { .. } = controller.trigger() {
-        return angle::run(plant, reference, sensor, controller, sim, None);
+        return angle::run(plant, reference, sensor, controller, sim, record, None);
     }
-    sampled_by_time(plant, reference, sensor, controller, sim, None)
+    sampled_by_time(plant, reference, sensor, controller, sim, record, None)
 }
 
 /// The time-triggered loop. With `dense = Some((trace, m))`, each sample interval is
@@ -289,21 +309,22 @@ pub fn simulate(
 /// the compensator never sees. The pieces change the integration (each piece is advanced
 /// as the whole interval would be), so a dense run is its own run, not the plain run with
 /// more rows.
-fn sampled_by_time(
+fn sampled_by_time<R: Record>(
     plant: &dyn Plant,
     reference: &Reference,
     sensor: SensorConfig,
     controller: &mut dyn Controller,
     sim: &Simulation,
+    mut trace: R,
     mut dense: Option<(&mut TimeResponse, u32)>,
-) -> Simulated {
+) -> Simulated<R> {
     let kind = plant.kind();
     let base = base_columns(kind);
     let mut specs = base.to_vec();
     specs.extend_from_slice(controller.telemetry_columns());
     let telemetry_len = specs.len() - base.len();
     let steps = sim.intervals();
-    let mut trace = TimeResponse::new(specs, steps + 1);
+    trace.begin(specs, steps + 1);
 
     let n = plant.order();
     let mut x = vec![0.0; n];
@@ -397,7 +418,15 @@ pub fn simulate_between(
     let rows = (sim.intervals() + 1).saturating_mul(pieces.max(1) as usize);
     let mut dense = TimeResponse::new(base_columns(plant.kind()).to_vec(), rows);
     let r = if let Trigger::Angle { .. } = controller.trigger() {
-        angle::run(plant, reference, sensor, controller, sim, Some(&mut dense))
+        angle::run(
+            plant,
+            reference,
+            sensor,
+            controller,
+            sim,
+            TimeResponse::default(),
+            Some(&mut dense),
+        )
     } else {
         // RK4's substeps are shared among the pieces, so that `pieces` dividing
         // `substeps` takes the plain run's steps at the plain run's points.
@@ -414,6 +443,7 @@ pub fn simulate_between(
             sensor,
             controller,
             &per_piece,
+            TimeResponse::default(),
             Some((&mut dense, pieces)),
         )
     };
@@ -432,7 +462,15 @@ pub fn simulate_dense(
 ) -> (Simulated, Option<TimeResponse>) {
     if let Trigger::Angle { .. } = controller.trigger() {
         let mut dense = TimeResponse::new(base_columns(plant.kind()).to_vec(), 4096);
-        let r = angle::run(plant, reference, sensor, controller, sim, Some(&mut dense));
+        let r = angle::run(
+            plant,
+            reference,
+            sensor,
+            controller,
+            sim,
+            TimeResponse::default(),
+            Some(&mut dense),
+        );
         (r, Some(dense))
     } else {
         (simulate(plant, reference, sensor, controller, sim), None)

@@ -151,6 +151,39 @@ impl TimeResponse {
     }
 }
 
+/// Where the simulator puts the rows of a run: a [`TimeResponse`] keeps them all; the
+/// streaming metrics ([`crate::metrics::streaming::Streamed`]) keep only their running
+/// sums, so that a run that asks for no trace holds memory constant in its duration.
+pub trait Record {
+    /// Called once, before the first row, with the run's columns and the number of rows
+    /// the run expects (a hint: a run may stop early, an angle-triggered one may record
+    /// more).
+    fn begin(&mut self, specs: Vec<ColumnSpec>, rows: usize);
+    /// One row, one value per column of [`Record::begin`].
+    fn push(&mut self, row: &[f64]);
+}
+
+impl Record for TimeResponse {
+    fn begin(&mut self, specs: Vec<ColumnSpec>, rows: usize) {
+        *self = TimeResponse::new(specs, rows);
+    }
+    fn push(&mut self, row: &[f64]) {
+        TimeResponse::push(self, row);
+    }
+}
+
+/// Both records see every row: the trace and its streaming metrics from one run.
+impl<A: Record, B: Record> Record for (A, B) {
+    fn begin(&mut self, specs: Vec<ColumnSpec>, rows: usize) {
+        self.0.begin(specs.clone(), rows);
+        self.1.begin(specs, rows);
+    }
+    fn push(&mut self, row: &[f64]) {
+        self.0.push(row);
+        self.1.push(row);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -19,13 +19,14 @@ use crate::controller::{Adapted, AfcSpec, Controller, OpenLoop, SampledAfc};
 use crate::design::k1::K1Design;
 use crate::design::k2::{K2Design, Weight};
 use crate::machine::MachineRotor;
+use crate::metrics::streaming::{Rows, Streamed};
 use crate::plant::{
     EccentricRig, FirstOrderRotor, LtiPlant, Plant, PlantKind, RigidRotor, TwoMassSpringDamper,
 };
 use crate::reference::Reference;
 use crate::sensor::SensorConfig;
-use crate::simulate::{Simulated, Simulation, base_columns, simulate};
-use crate::trace::ColumnSpec;
+use crate::simulate::{Simulated, Simulation, base_columns, simulate_into};
+use crate::trace::{ColumnSpec, Record, TimeResponse};
 use eccentric::ConfigError;
 use eccentric::aec::{AecConfig, AecState};
 use eccentric::friction::{
@@ -382,13 +383,13 @@ pub struct Panel {
     pub columns: Vec<String>,
 }
 
-/// The run of one compensator.
+/// The run of one compensator: its trace, or what another [`Record`] kept of it.
 #[derive(Debug, Clone)]
-pub struct Run {
+pub struct Run<R = TimeResponse> {
     /// The compensator's name.
     pub controller: String,
     /// The trace and how the run ended.
-    pub result: Simulated,
+    pub result: Simulated<R>,
 }
 
 impl Scenario {
@@ -424,25 +425,43 @@ impl Scenario {
     /// Runs every compensator on its own copy of the plant, sensor and reference, in
     /// parallel. The result is the same, bit for bit, as running them one after another.
     pub fn run(&self) -> Vec<Run> {
+        self.run_with(TimeResponse::default)
+    }
+
+    /// [`Scenario::run`], each compensator's rows handed to a record of its own made by
+    /// `record` (a trace, [`Scenario::streamed`] metrics, or both).
+    pub fn run_with<R: Record + Send>(&self, record: impl Fn() -> R + Sync) -> Vec<Run<R>> {
         self.controllers
             .par_iter()
             .map(|c| Run {
                 controller: c.name.clone(),
-                result: self.run_one(c),
+                result: self.run_one_into(c, record()),
             })
             .collect()
     }
 
     /// Runs one compensator.
     pub fn run_one(&self, controller: &ControllerSpec) -> Simulated {
+        self.run_one_into(controller, TimeResponse::default())
+    }
+
+    /// Runs one compensator into `record`.
+    pub fn run_one_into<R: Record>(&self, controller: &ControllerSpec, record: R) -> Simulated<R> {
         let mut k = controller.kind.build();
-        simulate(
+        simulate_into(
             self.plant.plant(),
             &self.reference,
             self.sensor,
             k.as_mut(),
             &self.simulation,
+            record,
         )
+    }
+
+    /// Accumulators of the metrics over the whole run and each of the scenario's windows,
+    /// in order, for a run that keeps no trace (see [`crate::metrics::streaming`]).
+    pub fn streamed(&self, rows: Rows) -> Streamed {
+        Streamed::new(self.windows.iter().map(|w| (w.start, w.end)), rows)
     }
 
     /// The compensator called `name`.

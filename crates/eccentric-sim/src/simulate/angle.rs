@@ -56,7 +56,7 @@ use crate::ode::{Integrator, Solver};
 use crate::plant::{Plant, PlantKind};
 use crate::reference::Reference;
 use crate::sensor::{Sensor, SensorConfig};
-use crate::trace::TimeResponse;
+use crate::trace::{Record, TimeResponse};
 
 /// How the integration towards the next angle ended.
 enum Leg {
@@ -104,14 +104,15 @@ fn step(
 
 /// Runs an angle-triggered compensator. `dense`, if given, receives the plant at every
 /// integration step.
-pub(super) fn run(
+pub(super) fn run<R: Record>(
     plant: &dyn Plant,
     reference: &Reference,
     sensor: SensorConfig,
     controller: &mut dyn Controller,
     sim: &Simulation,
+    mut trace: R,
     mut dense: Option<&mut TimeResponse>,
-) -> Simulated {
+) -> Simulated<R> {
     let (angle, stall_timeout) = match controller.trigger() {
         Trigger::Angle {
             angle,
@@ -124,7 +125,7 @@ pub(super) fn run(
     let mut specs = base.to_vec();
     specs.extend_from_slice(controller.telemetry_columns());
     let telemetry_len = specs.len() - base.len();
-    let mut trace = TimeResponse::new(specs, 1024);
+    trace.begin(specs, 1024);
     if !(angle > 0.0 && angle.is_finite()) || kind != PlantKind::Velocity {
         return Simulated {
             trace,

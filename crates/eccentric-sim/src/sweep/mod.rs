@@ -33,8 +33,9 @@ pub mod set;
 pub use merge::{MergeError, merge};
 pub use set::{Axis, MAX_AXIS_VALUES, Value};
 
-use crate::metrics::quantifiers;
+use crate::metrics::streaming::{Rows, Streamed};
 use crate::scenario::{Run, Scenario, ScenarioError};
+use crate::trace::TimeResponse;
 use rayon::prelude::*;
 use serde_json::json;
 use std::fmt::Write as _;
@@ -336,22 +337,24 @@ impl Cell {
 pub type Row = Vec<Cell>;
 
 /// The rows of one run of a compensator (see [`Columns`]).
-fn run_row(scenario: &Scenario, columns: &Columns, point: &Point, run: &Run) -> Row {
+///
+/// The metrics are accumulated as the run goes ([`crate::metrics::streaming`], every row
+/// taken as the sweep always took them, see [`Rows::All`]): a sweep's memory does not grow
+/// with the runs' duration, and its rows are the same with or without `--trace all`.
+fn run_row(columns: &Columns, point: &Point, run: &Run<Streamed>, windows: usize) -> Row {
     let mut row = vec![Cell::Count(point.index as u64)];
     row.extend(point.values.iter().cloned().map(Cell::Value));
     if let Some(seed) = point.seed {
         row.push(Cell::Count(seed));
     }
-    let trace = &run.result.trace;
+    let m = &run.result.trace;
     let stop = run.result.stop.as_ref();
     row.push(Cell::Text(run.controller.clone()));
     row.push(Cell::Flag(stop.is_none()));
     row.push(stop.map_or(Cell::Empty, |s| Cell::Float(s.t)));
     row.push(stop.map_or(Cell::Empty, |s| Cell::Text(s.reason.to_string())));
-    row.push(Cell::Count(trace.len() as u64));
-    let end = trace.t().last().copied().unwrap_or(0.0);
-    let mut push_quantifiers = |start: f64, end: f64| {
-        let q = quantifiers(trace, start, end);
+    row.push(Cell::Count(m.samples() as u64));
+    let mut push_quantifiers = |q: crate::metrics::Quantifiers| {
         row.extend(
             [
                 q.max_abs_error,
@@ -366,17 +369,12 @@ fn run_row(scenario: &Scenario, columns: &Columns, point: &Point, run: &Run) -> 
             .map(Cell::Float),
         );
     };
-    push_quantifiers(0.0, end);
-    for w in &scenario.windows {
-        push_quantifiers(w.start, w.end);
+    push_quantifiers(m.whole());
+    for q in (0..windows).filter_map(|i| m.window(i)) {
+        push_quantifiers(q);
     }
     for s in &columns.finals {
-        row.push(
-            trace
-                .column(s)
-                .and_then(|c| c.last())
-                .map_or(Cell::Empty, |v| Cell::Float(*v)),
-        );
+        row.push(m.last(s).map_or(Cell::Empty, Cell::Float));
     }
     row
 }
@@ -390,17 +388,27 @@ pub fn point_rows(
     traces: Option<&Path>,
 ) -> std::io::Result<Vec<Row>> {
     let mut rows = Vec::with_capacity(scenario.controllers.len());
+    let windows = scenario.windows.len();
     for c in &scenario.controllers {
+        let streamed = scenario.streamed(Rows::All);
+        let result = match traces {
+            None => scenario.run_one_into(c, streamed),
+            Some(dir) => {
+                let r = scenario.run_one_into(c, (TimeResponse::default(), streamed));
+                std::fs::create_dir_all(dir)?;
+                let file = std::fs::File::create(dir.join(format!("{}.csv", c.name)))?;
+                r.trace.0.write_csv(std::io::BufWriter::new(file))?;
+                crate::simulate::Simulated {
+                    trace: r.trace.1,
+                    stop: r.stop,
+                }
+            }
+        };
         let run = Run {
             controller: c.name.clone(),
-            result: scenario.run_one(c),
+            result,
         };
-        if let Some(dir) = traces {
-            std::fs::create_dir_all(dir)?;
-            let file = std::fs::File::create(dir.join(format!("{}.csv", c.name)))?;
-            run.result.trace.write_csv(std::io::BufWriter::new(file))?;
-        }
-        rows.push(run_row(scenario, columns, point, &run));
+        rows.push(run_row(columns, point, &run, windows));
     }
     Ok(rows)
 }

@@ -183,7 +183,14 @@ fn rows_hold_what_metrics_json_holds() {
         let Cell::Float(v) = cell else {
             panic!("{name}: {cell:?}")
         };
-        assert_eq!(Some(*v), json.as_f64(), "{name}");
+        // The row's metrics are streamed: the variances agree with the trace's two-pass
+        // values to rounding (crate::metrics::streaming), everything else bit for bit.
+        let want = json.as_f64().unwrap();
+        if name.ends_with("_variance") {
+            assert!((v - want).abs() <= 1e-12 * want.abs(), "{name}: {v} {want}");
+        } else {
+            assert_eq!(*v, want, "{name}");
+        }
         checked += 1;
     }
     // Every quantifier of the three windows, and every final telemetry value (the AEC's
@@ -194,6 +201,34 @@ fn rows_hold_what_metrics_json_holds() {
     assert_eq!(rows[0][2], Cell::Text("aec".into()));
     assert_eq!(rows[0][3], Cell::Flag(true));
     assert_eq!(rows[0][6], Cell::Count(want["samples"].as_u64().unwrap()));
+}
+
+/// A point's rows do not depend on whether its traces are written, and the trace written
+/// beside them is the plain run's, byte for byte: the row and the trace come from one run
+/// whose rows go to both records.
+#[test]
+fn rows_are_the_same_with_and_without_traces() {
+    let g = grid(&["controller.aec.gamma=1,4"], Some(2)).unwrap();
+    let tmp = tempfile::tempdir().unwrap();
+    for i in 0..g.len() {
+        let p = g.point(i);
+        let s = g.scenario(&p).unwrap();
+        let dir = tmp.path().join(i.to_string());
+        let without = point_rows(&s, g.columns(), &p, None).unwrap();
+        let with = point_rows(&s, g.columns(), &p, Some(&dir)).unwrap();
+        // Debug text: a NaN cell compares equal to itself there.
+        assert_eq!(format!("{without:?}"), format!("{with:?}"), "point {i}");
+        let mut plain = Vec::new();
+        s.run_one(&s.controllers[0])
+            .trace
+            .write_csv(&mut plain)
+            .unwrap();
+        assert_eq!(
+            std::fs::read(dir.join("aec.csv")).unwrap(),
+            plain,
+            "point {i}"
+        );
+    }
 }
 
 /// The quantifier names are the fields of `Quantifiers` but its window bounds and count.
