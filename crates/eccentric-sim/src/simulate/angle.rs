@@ -9,15 +9,20 @@
 //! The plant is integrated in *time*, as in the time-triggered loop, in steps of
 //!
 //! ```text
-//! h = min(sample_time, τ̂ / substeps),    τ̂ = 2Δθ / (v + √(v² + 2 a Δθ))
+//! h = min(τ̂, sample_time) / substeps,    τ̂ = 2Δθ / (v + √(v² + 2 a Δθ))
 //! ```
 //!
-//! where `τ̂` is the time the next `Δθ` takes at the present speed `v` and acceleration `a`
-//! (`v/|a|`, the time to stop, if the shaft would stop first; `sample_time` if it neither
-//! turns nor accelerates), so that an interval between two samples takes about
-//! `substeps` steps whatever the speed, a start from rest included, and no step is longer
-//! than `sample_time` (which, for an angle-triggered compensator, is the longest
-//! integration step) or shorter than `10⁻⁴ sample_time`. After each step the angle is compared
+//! (then kept within `[10⁻⁴ sample_time, sample_time]`), where `τ̂` is the time the next
+//! `Δθ` takes at the present speed `v` and acceleration `a` (`v/|a|`, the time to stop, if
+//! the shaft would stop first; `sample_time` if it neither turns nor accelerates), so that
+//! an interval between two samples takes about `substeps` steps whatever the speed, a start
+//! from rest included. `sample_time` caps `τ̂` before the division: when an interval takes
+//! longer than `sample_time` (a short period `L` at low speed, or a start from rest) a step
+//! is `sample_time / substeps`, not `sample_time`. That makes such runs cost a floor of
+//! `substeps / sample_time` steps a second whatever `L` (docs/performance.md, "How cost
+//! grows"); capping after the division instead would take up to `substeps` times fewer
+//! steps there, but would change every angle-sampled result the report prints, and is
+//! left for a change that shows its accuracy against Dormand–Prince. After each step the angle is compared
 //! with the next target; when a step crosses it, the crossing instant `t*` is located by
 //! Newton's method on `s ↦ θ(t_j + s) − θ_k` (the derivative is the speed), safeguarded by
 //! bisection in `[0, h]`, where `θ(t_j + s)` is one integrator step of length `s` from the
