@@ -403,7 +403,12 @@ impl Criterion {
             (Criterion::Observed { .. }, Observation::Fact(seen)) => *seen,
             (Criterion::All { parts, .. }, o) => each_part(parts, o)?.iter().all(|ok| *ok),
             (Criterion::Any { parts, .. }, o) => each_part(parts, o)?.iter().any(|ok| *ok),
-            (Criterion::Not { part, .. }, o) => !part.holds(o)? && !has_nan(o),
+            // A NaN or an empty list is no measurement, and so no evidence that `part` fails.
+            (Criterion::Not { part, .. }, o) => {
+                !part.holds(o)?
+                    && !has_nan(o)
+                    && !matches!(o, Observation::Values(v) if v.is_empty())
+            }
             (
                 Criterion::Spans {
                     low,
@@ -420,17 +425,22 @@ impl Criterion {
                     && (least - low).abs() < *tolerance
                     && (largest - high).abs() < *tolerance
             }
-            // Every instance is judged, not only up to the first that fails, so that one
-            // given the wrong kind of observation is never hidden.
             (Criterion::Includes { values, .. }, Observation::Members { members, .. }) => {
-                values.iter().all(|x| members.contains(x))
+                !values.is_empty() && values.iter().all(|x| members.contains(x))
             }
-            (Criterion::Covers { low, high, .. }, Observation::Members { members, of }) => of
-                .iter()
-                .filter(|x| (*low..=*high).contains(*x))
-                .all(|x| members.contains(x)),
+            // An empty grid or a NaN in it covers nothing: a claim cannot hold vacuously.
+            (Criterion::Covers { low, high, .. }, o @ Observation::Members { members, of }) => {
+                !of.is_empty()
+                    && !has_nan(o)
+                    && of
+                        .iter()
+                        .filter(|x| (*low..=*high).contains(*x))
+                        .all(|x| members.contains(x))
+            }
             (Criterion::SameMembers { .. }, Observation::Members { members, of }) => {
-                members.iter().all(|x| of.contains(x)) && of.iter().all(|x| members.contains(x))
+                !of.is_empty()
+                    && members.iter().all(|x| of.contains(x))
+                    && of.iter().all(|x| members.contains(x))
             }
             (Criterion::Every { count, part }, o) => {
                 let each = every(part, o)?;
@@ -887,5 +897,44 @@ mod tests {
         assert_eq!(same.holds(&sub(&[1.0, 2.0], &[1.0])), Some(false));
         assert_eq!(same.holds(&sub(&[1.0], &[1.0, 2.0])), Some(false));
         assert_eq!(percent(0.001), "0.1 %");
+    }
+
+    #[test]
+    fn an_empty_or_nan_measurement_never_holds_vacuously() {
+        let members = |members: Vec<f64>, of: Vec<f64>| Observation::Members { members, of };
+        let covers = Criterion::Covers {
+            low: 0.0,
+            high: f64::INFINITY,
+            rule: "every speed".into(),
+        };
+        assert_eq!(covers.holds(&members(vec![], vec![])), Some(false));
+        assert_eq!(
+            covers.holds(&members(vec![1.0], vec![1.0, f64::NAN])),
+            Some(false)
+        );
+        assert_eq!(
+            covers.holds(&members(vec![1.0, 2.0], vec![1.0, 2.0])),
+            Some(true)
+        );
+        let same = Criterion::SameMembers {
+            rule: "at every speed".into(),
+        };
+        assert_eq!(same.holds(&members(vec![], vec![])), Some(false));
+        assert_eq!(same.holds(&members(vec![3.0], vec![3.0])), Some(true));
+        let includes = Criterion::Includes {
+            values: vec![],
+            rule: "stable at {values}".into(),
+        };
+        assert_eq!(includes.holds(&members(vec![1.0], vec![1.0])), Some(false));
+        // `Not` of a list criterion on a lost (empty) list is not a measured failure.
+        let not = Criterion::Not {
+            part: Box::new(Criterion::Below {
+                bound: 1.0,
+                rule: "small".into(),
+            }),
+            rule: "not small".into(),
+        };
+        assert_eq!(not.holds(&Observation::Values(vec![])), Some(false));
+        assert_eq!(not.holds(&Observation::Values(vec![2.0])), Some(true));
     }
 }

@@ -222,9 +222,18 @@ impl Oracle {
                 return Self::with(inner, Some((*feedforward, FrictionFeedforwardState::new())));
             }
             ControllerKind::OpenLoop => (Direct::OpenLoop, Vec::new()),
-            ControllerKind::LookupTable { pi, prepared, .. } => (
+            ControllerKind::LookupTable {
+                pi,
+                plausibility,
+                prepared,
+                ..
+            } => (
                 Direct::Table {
-                    config: Box::new(LookupTableConfig::new(*pi, prepared.table.clone())),
+                    config: Box::new(
+                        LookupTableConfig::new(*pi, prepared.table.clone())
+                            .with_plausibility(*plausibility)
+                            .unwrap(),
+                    ),
                     state: LookupTableState::new(PiState::default()),
                 },
                 [TABLE_COLUMNS, PI_COLUMNS].concat(),

@@ -1424,8 +1424,9 @@ mod tests {
     /// predicted interval, about 9 ms at 20 rad/s, as the largest jump), a limit of 100.
     /// The rate must bound the plant's real acceleration under the compensator's own
     /// commands (`|dω/dt| ≤ 10 ω + 10 |u|`, up to 2000 here): a tighter one refuses the
-    /// plant's real response to a correction while the last command is held, which can
-    /// run the shaft backwards (tried: 200 rad/s² does).
+    /// plant's real response to a correction. Before refused samples were read as the
+    /// reference, that ran the shaft backwards at 200 rad/s²; it now recovers there too
+    /// (docs/robustness.md), but a bound below the real rate still discards good samples.
     fn robust<T: Float>(checked: bool) -> RepetitiveConfig<T, Vec<T>> {
         let mut p = params(
             k1_bar_example(),

@@ -170,6 +170,9 @@ pub enum ControllerKind {
     LookupTable {
         /// The speed loop.
         pi: PiConfig<f64>,
+        /// The check of the measured speed, applied by the composition before the table
+        /// is read or the PI runs (so a refused speed moves neither).
+        plausibility: Plausibility<f64>,
         /// Where the table came from.
         source: Box<TableSource>,
         /// The table, its calibration time and error, its persisted file.
@@ -213,6 +216,19 @@ pub struct RepetitiveDesign {
     pub weight: Option<Weight>,
 }
 
+/// The lookup table over its PI with the speed check `plausibility`. The PI is sampled in
+/// time, so the one check the composition refuses (a rate bound over an angle-triggered
+/// inner) cannot apply.
+fn table_config(
+    pi: &PiConfig<f64>,
+    plausibility: &Plausibility<f64>,
+    table: &eccentric::lookup_table::LookupTable<Vec<f64>, f64>,
+) -> LookupTableConfig<PiConfig<f64>, Vec<f64>, f64> {
+    LookupTableConfig::new(*pi, table.clone())
+        .with_plausibility(*plausibility)
+        .expect("a PI sampled in time takes any validated check")
+}
+
 impl ControllerKind {
     /// The same compensator with the plausibility check `check` on the measurement it
     /// reads (issue 11, [`eccentric::fault`]): the speed for the AEC, the PI and the
@@ -237,7 +253,7 @@ impl ControllerKind {
             ControllerKind::Repetitive { config, .. } => {
                 *config = config.clone().with_plausibility(check);
             }
-            ControllerKind::LookupTable { pi, .. } => *pi = pi.with_plausibility(check),
+            ControllerKind::LookupTable { plausibility, .. } => *plausibility = check,
             ControllerKind::HarmonicAfc { config } => {
                 **config = config.with_plausibility(check);
             }
@@ -292,8 +308,13 @@ impl ControllerKind {
                     .expect("a buffer of `state_len()` slots is the length the state needs");
                 Box::new(Adapted::new(config.clone(), state).with_stall_timeout(*stall_timeout))
             }
-            ControllerKind::LookupTable { pi, prepared, .. } => Box::new(Adapted::new(
-                LookupTableConfig::new(*pi, prepared.table.clone()),
+            ControllerKind::LookupTable {
+                pi,
+                plausibility,
+                prepared,
+                ..
+            } => Box::new(Adapted::new(
+                table_config(pi, plausibility, &prepared.table),
                 LookupTableState::new(PiState::default()),
             )),
             ControllerKind::HarmonicAfc { config } => Box::new(Adapted::new(

@@ -382,3 +382,55 @@ fn a_bad_plausibility_table_is_refused_at_its_field() {
         "reads no measurement",
     );
 }
+
+/// Every compensator type of the shipped scenarios takes a `plausibility` table (a
+/// type whose own field list forgot it would refuse it as unknown), except the open
+/// loop, which refuses it by name.
+#[test]
+fn every_shipped_compensator_type_takes_a_plausibility_table() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios");
+    let mut types = std::collections::BTreeSet::new();
+    for dir in [root.clone(), root.join("suite")] {
+        for entry in std::fs::read_dir(&dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.extension().is_none_or(|x| x != "toml") {
+                continue;
+            }
+            let text = std::fs::read_to_string(&path).unwrap();
+            let checked = text.replace(
+                "[[controller]]\n",
+                "[[controller]]\nplausibility = { min = -1e6, max = 1e6 }\n",
+            );
+            let scenario = Scenario::from_toml(&checked, &path);
+            let original = Scenario::from_toml(&text, &path).unwrap();
+            let table: toml::Table = text.parse().unwrap();
+            let kinds: Vec<String> = table["controller"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|c| c["type"].as_str().unwrap().to_owned())
+                .collect();
+            if kinds.iter().any(|k| k == "open_loop") {
+                let e = scenario.expect_err("the open loop refuses the field");
+                assert!(e.to_string().contains("reads no measurement"), "{e}");
+            } else {
+                let s = scenario.unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+                assert_eq!(s.controllers.len(), original.controllers.len());
+            }
+            types.extend(kinds);
+        }
+    }
+    for t in [
+        "aec",
+        "pi",
+        "afc",
+        "repetitive",
+        "lookup_table",
+        "harmonic_afc",
+    ] {
+        assert!(
+            types.contains(t),
+            "no shipped scenario has a `{t}`: {types:?}"
+        );
+    }
+}

@@ -1,7 +1,7 @@
 //! `[[controller]] type = "afc"`: adaptive feedforward cancellation (Guo & Bodson), in
 //! continuous-time terms ([`AfcSpec`]), sampled here into the core configuration.
 
-use super::controller::Controllers;
+use super::controller::{Controllers, SKIP};
 use super::lti::{LTI_PLANT_TYPES, tf_value};
 use crate::controller::{AfcForm, AfcSpec, AfcSpecError, Discretization};
 use crate::scenario::source::{FieldPath, ScenarioError};
@@ -71,7 +71,7 @@ pub(super) fn parse(
     item: &Spanned<DeValue<'_>>,
 ) -> Result<ControllerKind, ScenarioError> {
     let (ck, doc, sim) = (cx.ck, cx.ck.doc, cx.sim);
-    let raw: AfcRaw = doc.section(cp, item, &["type", "name", "plant_estimate", "prefilter"])?;
+    let raw: AfcRaw = doc.section(cp, item, &[SKIP, &["plant_estimate", "prefilter"]].concat())?;
     let PlantSpec::Lti { plant: lti, .. } = cx.plant else {
         return Err(doc.error(
             &cp.key("type"),

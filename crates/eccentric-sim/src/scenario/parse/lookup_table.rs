@@ -11,6 +11,7 @@ use crate::calibration::setup::{TableSource, TableUse, prepare};
 use crate::machine::MachineRotor;
 use crate::scenario::source::{FieldPath, ScenarioError};
 use crate::scenario::{ControllerKind, PlantSpec};
+use eccentric::fault::Plausibility;
 use eccentric::lookup_table::Interpolation;
 use eccentric::pi::{PiConfig, PiParams};
 use serde::Deserialize;
@@ -180,6 +181,7 @@ pub(super) fn parse(
         .map_err(|e| doc.error(&cp.key(field), e.to_string()))?;
     Ok(ControllerKind::LookupTable {
         pi,
+        plausibility: Plausibility::finite_only(),
         source: Box::new(source),
         prepared: Box::new(prepared),
     })
