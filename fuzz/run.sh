@@ -1,8 +1,10 @@
 #!/bin/sh
 # Runs each fuzz target for a fixed time budget (seconds, default 300 each) and keeps any
 # crash or hang under fuzz/artifacts/<target>/ (turn each into a regression test in
-# crates/eccentric-sim/tests/fuzz_inputs.rs). Needs the nightly toolchain and cargo-fuzz
-# (`cargo install cargo-fuzz`); `-s none` would run it on stable without sanitizer.
+# crates/eccentric-sim/tests/fuzz_inputs.rs). Needs cargo-fuzz (`cargo install
+# cargo-fuzz --locked`); runs on the stable toolchain with `-s none` (no sanitizer: the
+# crates forbid unsafe code, so AddressSanitizer would find nothing the panics and the
+# time and memory limits do not), coverage-guided all the same.
 #   fuzz/run.sh [SECONDS]
 set -eu
 budget="${1:-300}"
@@ -13,7 +15,7 @@ for target in scenario identify_csv; do
     mkdir -p "corpus/$target"
     echo "== $target: $budget s"
     # -timeout: an input that takes longer than 10 s is reported as a hang.
-    cargo +nightly fuzz run "$target" "corpus/$target" "seeds/$target" -- \
+    cargo fuzz run -s none -O "$target" "corpus/$target" "seeds/$target" -- \
         -max_total_time="$budget" -timeout=10 -rss_limit_mb=2048 -max_len=65536 || status=1
 done
 exit $status
