@@ -21,7 +21,8 @@ use eccentric_sim::output::{
     OutputError, prepare_output_dir, streamed_summary_table, summary_table, write_outputs,
     write_streamed_outputs,
 };
-use eccentric_sim::scenario::{Scenario, ScenarioError};
+use eccentric_sim::scenario::{Run, Scenario, ScenarioError};
+use eccentric_sim::simulate::Stop;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
@@ -187,24 +188,20 @@ fn run(
         let runs = scenario.run_with(|| scenario.streamed(Rows::Finite));
         let written = write_streamed_outputs(&scenario, &runs, out)
             .map_err(|e| output_failure("writing the outputs", e))?;
-        let stops: Vec<_> = runs
-            .iter()
-            .map(|r| (r.controller.clone(), r.result.stop.clone()))
-            .collect();
         (
             streamed_summary_table(&scenario, &runs),
             written.files.len(),
-            stops,
+            stops(&runs),
         )
     } else {
         let runs = scenario.run();
         let written = write_outputs(&scenario, &runs, out)
             .map_err(|e| output_failure("writing the outputs", e))?;
-        let stops: Vec<_> = runs
-            .iter()
-            .map(|r| (r.controller.clone(), r.result.stop.clone()))
-            .collect();
-        (summary_table(&scenario, &runs), written.files.len(), stops)
+        (
+            summary_table(&scenario, &runs),
+            written.files.len(),
+            stops(&runs),
+        )
     };
     if !quiet {
         print!("{table}");
@@ -224,6 +221,13 @@ fn run(
         }
     }
     Ok(())
+}
+
+/// Each run's compensator and how its run ended, with or without a trace.
+fn stops<R>(runs: &[Run<R>]) -> Vec<(String, Option<Stop>)> {
+    runs.iter()
+        .map(|r| (r.controller.clone(), r.result.stop.clone()))
+        .collect()
 }
 
 fn check(files: &[PathBuf]) -> Result<(), Failure> {
