@@ -267,6 +267,9 @@ pub struct AecConfig<T> {
     theta_range: (T, T),
     /// Lead `ℓ` (s) of the disturbance estimate in the command (item A3).
     command_lead: T,
+    /// Whether the configuration allows the single-step path of [`AecConfig::sample`]:
+    /// the exponential step with one substep and no reversal handling.
+    plain: bool,
 }
 
 /// How the observer (27)–(30) is integrated over a sample interval (see the module docs).
@@ -294,6 +297,9 @@ struct LinearFlow<T> {
     phi: [[T; 2]; 2],
     rows: [[T; 5]; 2],
     mode_rows: [[T; 2]; 2],
+    /// The same coefficients by columns: `columns[j][i]` multiplies the `j`-th of
+    /// `(v̂, ẑ1, u, v0, v1, n0, n1, v0 − v_d0, v1 − v_d1)` in row `i`.
+    columns: [[T; 2]; 9],
     half_dt: T,
     two_c_over_dt: T,
 }
@@ -479,12 +485,22 @@ impl<T: Float> AecConfig<T> {
             plausibility: Plausibility::finite_only(),
             theta_range: (T::neg_infinity(), T::infinity()),
             command_lead: T::zero(),
-        })
+            plain: false,
+        }
+        .refreshed())
+    }
+
+    /// This configuration with `plain` recomputed from the fields it depends on.
+    fn refreshed(self) -> Self {
+        let plain = self.integrator == Integrator::ExponentialTrapezoid
+            && self.params.substeps == 1
+            && self.reversal.is_none();
+        Self { plain, ..self }
     }
 
     /// This configuration with the observer integrated by `integrator`.
     pub fn with_integrator(self, integrator: Integrator) -> Self {
-        Self { integrator, ..self }
+        Self { integrator, ..self }.refreshed()
     }
 
     /// The observer's discretisation.
@@ -558,7 +574,8 @@ impl<T: Float> AecConfig<T> {
         Ok(Self {
             reversal: Some(reversal),
             ..self
-        })
+        }
+        .refreshed())
     }
 
     /// The reversal handling, if any.
@@ -624,7 +641,130 @@ impl<T: Float> AecConfig<T> {
     /// One sample (see [`Compensator::update`]): checks the sample, integrates the
     /// observer over the interval since the last accepted sample, then returns the
     /// command (26) for the next one; a refused sample holds the last command.
+    ///
+    /// A plain configuration, one interval after an accepted sample, takes
+    /// [`AecConfig::single_step`]; anything it does not accept takes the general path,
+    /// which classifies the fault exactly as before.
+    #[inline]
     fn sample(
+        &self,
+        state: &mut AecState<T>,
+        setpoint: &Setpoint<T>,
+        measurement: &Measurement<T>,
+    ) -> T {
+        if self.plain
+            && state.primed
+            && state.fault.primed
+            && state.fault.consecutive == 0
+            && let Some(u) = self.single_step(state, setpoint, measurement)
+        {
+            return u;
+        }
+        self.sample_general(state, setpoint, measurement)
+    }
+
+    /// The sample of a plain configuration (see `plain`) one interval after an accepted
+    /// sample: the same step as [`AecConfig::exponential_trapezoid`] with `θ̂` carried
+    /// itself rather than through `φ̂` (see the module docs), every input and result
+    /// checked by one branch. `None`, with the state untouched, when any check fails.
+    #[inline]
+    fn single_step(
+        &self,
+        state: &mut AecState<T>,
+        setpoint: &Setpoint<T>,
+        measurement: &Measurement<T>,
+    ) -> Option<T> {
+        let flow = &self.linear;
+        let p = &self.params;
+        let (h, dt, half_dt, c, gamma) = (p.sample_time, self.dt, flow.half_dt, self.c, p.gamma);
+        let (w0, w1) = (state.last_velocity, measurement.velocity);
+        let (r0, r1) = (state.last_reference, setpoint.velocity);
+        let (v_hat, z1, z2, th0) = (state.v_hat, state.z1_hat, state.z2_hat, state.theta_hat);
+        let u = state.last_command;
+        let slope2 = flow.two_c_over_dt * (w1 - w0);
+        let dth0 = w0 * z2 * (slope2 - gamma * (z1 + u));
+        let z2p = z2 - dt * w0 * z1;
+        let th1 = th0 + dt * dth0;
+        let (n0, n1) = (w0 * th0 * z2, w1 * th1 * z2p);
+        let (e0, e1) = (w0 - r0, w1 - r1);
+        let compensating = state.last_mode == Mode::Compensator;
+        // The rows of exponential_trapezoid, by columns: the two rows are then the two
+        // lanes of the same operations (no horizontal sums, no paired loads of the state).
+        let col = &flow.columns;
+        let row = |i: usize| {
+            let base = (col[0][i] * v_hat + col[1][i] * z1 + col[2][i] * u)
+                + (col[3][i] * w0 + col[4][i] * w1)
+                + (col[5][i] * n0 + col[6][i] * n1);
+            if compensating {
+                base + (col[7][i] * e0 + col[8][i] * e1)
+            } else {
+                base
+            }
+        };
+        let (v_new, z1_new) = (row(0), row(1));
+        let z2_new = z2 - half_dt * (w0 * z1 + w1 * z1_new);
+        let mut theta = th0 + half_dt * (dth0 + w1 * z2_new * (slope2 - gamma * (z1_new + u)));
+        let mut phi = theta - c * w1 * w1 * z2_new;
+        let (lo, hi) = self.theta_range;
+        let projected = theta < lo || theta > hi;
+        if projected {
+            theta = theta.max(lo).min(hi);
+            phi = theta - c * w1 * w1 * z2_new;
+        }
+        let direction = if w1 > T::zero() {
+            T::one()
+        } else if w1 < T::zero() {
+            -T::one()
+        } else {
+            state.direction
+        };
+        let lead = self.command_lead;
+        let ad = setpoint.acceleration;
+        let (estimate, ad_led) = if lead > T::zero() {
+            let jerk = (ad - state.last_acceleration) / h;
+            (z1_new + lead * w1 * theta * z2_new, ad + lead * jerk)
+        } else {
+            (z1_new, ad)
+        };
+        let u_new = p.inertia * ad_led - p.kv * (w1 - r1) - state.mode.s::<T>() * estimate;
+        // The general path's checks, in one branch: a sum is finite only if every term is
+        // (a NaN or an infinity makes it NaN or infinite), and `0 · sum` is then 0 (see
+        // `all_finite`); a finite sum that overflows only sends the sample to the general
+        // path. The range and rate comparisons are
+        // false for a NaN; an unbounded rate allows ∞.
+        let sum = ((w1 + r1) + (ad + u_new)) + ((v_new + z1_new) + (z2_new + phi)) + theta;
+        let fault = &state.fault;
+        let plausibility = self.plausibility.params();
+        let allowed = plausibility.max_rate * (fault.elapsed + h);
+        let accepted = T::zero() * sum == T::zero()
+            && w1 >= plausibility.min
+            && w1 <= plausibility.max
+            && (w1 - fault.last_good).abs() <= allowed;
+        if !accepted {
+            return None;
+        }
+        state.v_hat = v_new;
+        state.z1_hat = z1_new;
+        state.z2_hat = z2_new;
+        state.phi_hat = phi;
+        state.theta_hat = theta;
+        state.adaptation_frozen = false;
+        state.theta_projected = projected;
+        state.direction = direction;
+        state.last_velocity = w1;
+        state.last_reference = r1;
+        state.last_acceleration = ad;
+        state.last_command = u_new;
+        state.last_mode = state.mode;
+        state.fault.accept(w1);
+        Some(u_new)
+    }
+
+    /// [`AecConfig::sample`] for every configuration and state: the reference for
+    /// [`AecConfig::single_step`]. Not inlined: it would make every call save the
+    /// registers that only this path needs.
+    #[inline(never)]
+    fn sample_general(
         &self,
         state: &mut AecState<T>,
         setpoint: &Setpoint<T>,
@@ -920,10 +1060,28 @@ impl<T: Float> LinearFlow<T> {
             .map(T::of);
             mode_rows[i] = [k1 * g0[1], k1 * g1[1]].map(T::of);
         }
+        let mut columns = [[T::zero(); 2]; 9];
+        for i in 0..2 {
+            let all = [
+                phi[i][0],
+                phi[i][1],
+                rows[i][0],
+                rows[i][1],
+                rows[i][2],
+                rows[i][3],
+                rows[i][4],
+                mode_rows[i][0],
+                mode_rows[i][1],
+            ];
+            for (column, x) in columns.iter_mut().zip(all) {
+                column[i] = x;
+            }
+        }
         Self {
             phi,
             rows,
             mode_rows,
+            columns,
             half_dt: T::of(0.5 * dt),
             two_c_over_dt: T::of(inertia * gamma / dt),
         }
@@ -1567,6 +1725,148 @@ mod tests {
         let projected = config::<f64>().with_theta_range(0.0, 1.0).unwrap();
         let (theta, u, _) = theta_after(&projected, Glitch(200.0));
         assert!(u.is_finite() && (0.0..=1.0).contains(&theta), "{theta}");
+    }
+
+    /// The configurations of the single-step path's tests: plain, with the command lead,
+    /// with a projection interval narrow enough to act, and the robust one (range, rate,
+    /// projection).
+    fn plain_configs<T: Float>() -> [AecConfig<T>; 4] {
+        let et = |c: AecConfig<T>| c.with_integrator(Integrator::ExponentialTrapezoid);
+        [
+            et(config()),
+            et(config()).with_command_lead(T::of(0.5e-3)).unwrap(),
+            et(config())
+                .with_theta_range(T::of(0.0), T::of(0.0395))
+                .unwrap(),
+            et(robust()),
+        ]
+    }
+
+    /// Runs the closed loop of the fault tests with every configuration of
+    /// [`plain_configs`] and, from the state before each sample, compares the update
+    /// (which takes the single-step path where it can) with the general path it
+    /// replaces: the fault record, the flags and the held values exactly, the estimates
+    /// and the command to `tol` machine epsilons of the size of their terms. Faults of
+    /// every kind are injected (in predictor and compensator mode), so both the refusals
+    /// and the return to the single-step path after them are covered. Returns the largest
+    /// deviation seen in epsilons and how many samples took the single-step path.
+    fn single_step_against_general<T: Float>(tol: f64) -> (f64, usize) {
+        use crate::testing::{Corruption, RigidPlant};
+        let faults: [(usize, Corruption); 8] = [
+            (300, Corruption::Nan),
+            (301, Corruption::Glitch(200.0)),
+            (700, Corruption::Infinite(true)),
+            (1500, Corruption::Huge(false)),
+            (1800, Corruption::Glitch(200.0)),
+            (1801, Corruption::Glitch(-150.0)),
+            (1802, Corruption::Stale),
+            (2500, Corruption::Saturated(150.0)),
+        ];
+        let eps = T::epsilon().as_f64();
+        let mut worst = 0.0f64;
+        let mut fast = 0;
+        for c in plain_configs::<T>() {
+            let mut s = AecState::with_estimates(T::of(0.03), T::of(0.05), T::zero());
+            let mut p = RigidPlant::new();
+            let mut before = p.input::<T>(0).measurement.velocity;
+            let mut amplitude = [0.0f64; 7];
+            for k in 0..3000 {
+                if k == 1000 {
+                    s.mode = Mode::Compensator;
+                }
+                let clean = p.input::<T>(k);
+                let mut input = clean;
+                // The configurations without a range accept the finite faults, as they
+                // must, and the loop does not survive those; they get the others.
+                let bounded = c.plausibility().is_bounded();
+                let survivable = |f: &Corruption| {
+                    bounded || matches!(f, Corruption::Nan | Corruption::Infinite(_))
+                };
+                let fault = faults.iter().find(|(at, f)| *at == k && survivable(f));
+                if let Some(&(_, fault)) = fault {
+                    let v = fault.apply(clean.measurement.velocity.as_f64(), before.as_f64());
+                    input.measurement.velocity = T::of(v);
+                }
+                before = clean.measurement.velocity;
+                let mut probe = s;
+                if c.single_step(&mut probe, &input.setpoint, &input.measurement)
+                    .is_some()
+                {
+                    fast += 1;
+                }
+                let mut general = s;
+                let ug = c.sample_general(&mut general, &input.setpoint, &input.measurement);
+                let u = c.update(&mut s, input);
+                assert_eq!(s.fault, general.fault, "sample {k}");
+                assert_eq!(
+                    (s.primed, s.mode, s.last_mode, s.direction),
+                    (
+                        general.primed,
+                        general.mode,
+                        general.last_mode,
+                        general.direction
+                    ),
+                    "sample {k}"
+                );
+                assert_eq!(
+                    (s.adaptation_frozen, s.theta_projected),
+                    (general.adaptation_frozen, general.theta_projected),
+                    "sample {k}"
+                );
+                assert_eq!(
+                    (s.last_velocity, s.last_reference, s.last_acceleration),
+                    (
+                        general.last_velocity,
+                        general.last_reference,
+                        general.last_acceleration
+                    ),
+                    "sample {k}"
+                );
+                // θ̂ and φ̂ are related by (25), whose terms are larger than either.
+                let coupling = (c.c * s.last_velocity * s.last_velocity * s.z2_hat).abs();
+                let pairs = [
+                    (u, ug, T::zero()),
+                    (s.last_command, general.last_command, T::zero()),
+                    (s.v_hat, general.v_hat, T::zero()),
+                    (s.z1_hat, general.z1_hat, T::zero()),
+                    (s.z2_hat, general.z2_hat, T::zero()),
+                    (s.theta_hat, general.theta_hat, coupling),
+                    (s.phi_hat, general.phi_hat, coupling),
+                ];
+                for (i, (a, b, extra)) in pairs.into_iter().enumerate() {
+                    let (a, b) = (a.as_f64(), b.as_f64());
+                    // Near a zero crossing, the rounding of a sum is that of its terms,
+                    // of the size of the signal's amplitude so far.
+                    amplitude[i] = amplitude[i].max(a.abs()).max(b.abs());
+                    let scale = amplitude[i] + extra.as_f64() + f64::MIN_POSITIVE;
+                    let deviation = (a - b).abs() / scale / eps;
+                    assert!(
+                        deviation <= tol,
+                        "sample {k}, value {i}: {a} against {b}, {deviation} epsilons"
+                    );
+                    worst = worst.max(deviation);
+                }
+                p.advance(u);
+            }
+            assert!(s.fault.count >= 2, "{} refused", s.fault.count);
+        }
+        (worst, fast)
+    }
+
+    /// The single-step path computes the general path's step to rounding, refuses what
+    /// it refuses, and is the one taken on healthy samples.
+    #[test]
+    fn single_step_matches_the_general_path() {
+        for (name, (worst, fast)) in [
+            ("f64", single_step_against_general::<f64>(8.0)),
+            ("f32", single_step_against_general::<f32>(8.0)),
+        ] {
+            std::println!("{name}: largest deviation {worst} epsilons, {fast} single steps");
+            assert!(
+                fast > 4 * 2980,
+                "{name}: {fast} samples on the single-step path"
+            );
+        }
     }
 
     #[test]
