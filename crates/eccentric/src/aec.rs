@@ -270,6 +270,9 @@ pub struct AecConfig<T> {
     /// Whether the configuration allows the single-step path of [`AecConfig::sample`]:
     /// the exponential step with one substep and no reversal handling.
     plain: bool,
+    /// Whether the plausibility check bounds the range or the rate (else it refuses only
+    /// non-finite values).
+    bounded: bool,
 }
 
 /// How the observer (27)–(30) is integrated over a sample interval (see the module docs).
@@ -297,9 +300,11 @@ struct LinearFlow<T> {
     phi: [[T; 2]; 2],
     rows: [[T; 5]; 2],
     mode_rows: [[T; 2]; 2],
-    /// The same coefficients by columns: `columns[j][i]` multiplies the `j`-th of
-    /// `(v̂, ẑ1, u, v0, v1, n0, n1, v0 − v_d0, v1 − v_d1)` in row `i`.
-    columns: [[T; 2]; 9],
+    /// The same coefficients by columns, for each mode `s` (0, 1): `columns[s][j][i]`
+    /// multiplies the `j`-th of `(v̂, ẑ1, u, v0, v1, n0, n1, v_d0, v_d1)` in row `i`
+    /// (the mode terms `s m_i` folded into the velocities' and the references'
+    /// coefficients).
+    columns: [[[T; 2]; 9]; 2],
     half_dt: T,
     two_c_over_dt: T,
 }
@@ -486,16 +491,23 @@ impl<T: Float> AecConfig<T> {
             theta_range: (T::neg_infinity(), T::infinity()),
             command_lead: T::zero(),
             plain: false,
+            bounded: false,
         }
         .refreshed())
     }
 
-    /// This configuration with `plain` recomputed from the fields it depends on.
+    /// This configuration with `plain` and `bounded` recomputed from the fields they
+    /// depend on.
     fn refreshed(self) -> Self {
         let plain = self.integrator == Integrator::ExponentialTrapezoid
             && self.params.substeps == 1
             && self.reversal.is_none();
-        Self { plain, ..self }
+        let bounded = self.plausibility.is_bounded();
+        Self {
+            plain,
+            bounded,
+            ..self
+        }
     }
 
     /// This configuration with the observer integrated by `integrator`.
@@ -515,6 +527,7 @@ impl<T: Float> AecConfig<T> {
             plausibility,
             ..self
         }
+        .refreshed()
     }
 
     /// The plausibility check of the measured velocity.
@@ -686,20 +699,15 @@ impl<T: Float> AecConfig<T> {
         let z2p = z2 - dt * w0 * z1;
         let th1 = th0 + dt * dth0;
         let (n0, n1) = (w0 * th0 * z2, w1 * th1 * z2p);
-        let (e0, e1) = (w0 - r0, w1 - r1);
-        let compensating = state.last_mode == Mode::Compensator;
-        // The rows of exponential_trapezoid, by columns: the two rows are then the two
-        // lanes of the same operations (no horizontal sums, no paired loads of the state).
-        let col = &flow.columns;
+        // The rows of exponential_trapezoid by columns, the mode terms folded into the
+        // coefficients of the velocities and the references (no branch, and the two rows
+        // are two lanes of the same operations, without paired loads of the state).
+        let col = &flow.columns[usize::from(state.last_mode == Mode::Compensator)];
         let row = |i: usize| {
-            let base = (col[0][i] * v_hat + col[1][i] * z1 + col[2][i] * u)
+            (col[0][i] * v_hat + col[1][i] * z1 + col[2][i] * u)
                 + (col[3][i] * w0 + col[4][i] * w1)
-                + (col[5][i] * n0 + col[6][i] * n1);
-            if compensating {
-                base + (col[7][i] * e0 + col[8][i] * e1)
-            } else {
-                base
-            }
+                + (col[7][i] * r0 + col[8][i] * r1)
+                + (col[5][i] * n0 + col[6][i] * n1)
         };
         let (v_new, z1_new) = (row(0), row(1));
         let z2_new = z2 - half_dt * (w0 * z1 + w1 * z1_new);
@@ -727,19 +735,22 @@ impl<T: Float> AecConfig<T> {
             (z1_new, ad)
         };
         let u_new = p.inertia * ad_led - p.kv * (w1 - r1) - state.mode.s::<T>() * estimate;
-        // The general path's checks, in one branch: a sum is finite only if every term is
+        // The general path's checks, in one branch. A sum is finite only if every term is
         // (a NaN or an infinity makes it NaN or infinite), and `0 · sum` is then 0 (see
         // `all_finite`); a finite sum that overflows only sends the sample to the general
-        // path. The range and rate comparisons are
-        // false for a NaN; an unbounded rate allows ∞.
-        let sum = ((w1 + r1) + (ad + u_new)) + ((v_new + z1_new) + (z2_new + phi)) + theta;
-        let fault = &state.fault;
-        let plausibility = self.plausibility.params();
-        let allowed = plausibility.max_rate * (fault.elapsed + h);
-        let accepted = T::zero() * sum == T::zero()
-            && w1 >= plausibility.min
-            && w1 <= plausibility.max
-            && (w1 - fault.last_good).abs() <= allowed;
+        // path. The inputs need no term of their own: a non-finite `v`, `v_d` or `a_d`
+        // makes the command non-finite (nothing between them and it divides by them, and
+        // a product of ∞ and 0 is NaN).
+        // The range and rate comparisons are false for a NaN; an unbounded check refuses
+        // nothing else.
+        let sum = ((u_new + v_new) + (z1_new + z2_new)) + (phi + theta);
+        let plausible = !self.bounded || {
+            let fault = &state.fault;
+            let check = self.plausibility.params();
+            let allowed = check.max_rate * (fault.elapsed + h);
+            w1 >= check.min && w1 <= check.max && (w1 - fault.last_good).abs() <= allowed
+        };
+        let accepted = T::zero() * sum == T::zero() && plausible;
         if !accepted {
             return None;
         }
@@ -1060,21 +1071,26 @@ impl<T: Float> LinearFlow<T> {
             .map(T::of);
             mode_rows[i] = [k1 * g0[1], k1 * g1[1]].map(T::of);
         }
-        let mut columns = [[T::zero(); 2]; 9];
-        for i in 0..2 {
-            let all = [
-                phi[i][0],
-                phi[i][1],
-                rows[i][0],
-                rows[i][1],
-                rows[i][2],
-                rows[i][3],
-                rows[i][4],
-                mode_rows[i][0],
-                mode_rows[i][1],
-            ];
-            for (column, x) in columns.iter_mut().zip(all) {
-                column[i] = x;
+        let mut columns = [[[T::zero(); 2]; 9]; 2];
+        for (s, table) in columns.iter_mut().enumerate() {
+            let s = s as f64;
+            for i in 0..2 {
+                let g1 = [x[i][4] / dt, x[i][5] / dt];
+                let g0 = [x[i][2] - g1[0], x[i][3] - g1[1]];
+                let all = [
+                    x[i][0],
+                    x[i][1],
+                    (g0[0] + g1[0]) / inertia,
+                    g0[0] * k0 / inertia + g0[1] * k1 + s * k1 * g0[1],
+                    g1[0] * k0 / inertia + g1[1] * k1 + s * k1 * g1[1],
+                    g0[1],
+                    g1[1],
+                    -s * k1 * g0[1],
+                    -s * k1 * g1[1],
+                ];
+                for (column, value) in table.iter_mut().zip(all) {
+                    column[i] = T::of(value);
+                }
             }
         }
         Self {
