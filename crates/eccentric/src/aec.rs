@@ -301,9 +301,8 @@ struct LinearFlow<T> {
     rows: [[T; 5]; 2],
     mode_rows: [[T; 2]; 2],
     /// The same coefficients by columns, for each mode `s` (0, 1): `columns[s][j][i]`
-    /// multiplies the `j`-th of `(v̂, ẑ1, u, v0, v1, n0, n1, v_d0, v_d1)` in row `i`
-    /// (the mode terms `s m_i` folded into the velocities' and the references'
-    /// coefficients).
+    /// multiplies the `j`-th of `(v̂, ẑ1, u, v0, v1, n0, n1, v0 − v_d0, v1 − v_d1)` in
+    /// row `i` (the last two are `s m_i`).
     columns: [[[T; 2]; 9]; 2],
     half_dt: T,
     two_c_over_dt: T,
@@ -699,19 +698,25 @@ impl<T: Float> AecConfig<T> {
         let z2p = z2 - dt * w0 * z1;
         let th1 = th0 + dt * dth0;
         let (n0, n1) = (w0 * th0 * z2, w1 * th1 * z2p);
-        // The rows of exponential_trapezoid by columns, the mode terms folded into the
-        // coefficients of the velocities and the references (no branch, and the two rows
-        // are two lanes of the same operations, without paired loads of the state).
+        // The rows of exponential_trapezoid by columns, the mode selecting the table (no
+        // branch), the two rows two lanes of the same operations. The tracking errors
+        // are formed first: a lane-wise product of a state field would be loaded wider
+        // than the field was stored, which stalls the next update (see
+        // docs/performance.md).
+        let (e0, e1) = (w0 - r0, w1 - r1);
         let col = &flow.columns[usize::from(state.last_mode == Mode::Compensator)];
         let row = |i: usize| {
             (col[0][i] * v_hat + col[1][i] * z1 + col[2][i] * u)
                 + (col[3][i] * w0 + col[4][i] * w1)
-                + (col[7][i] * r0 + col[8][i] * r1)
+                + (col[7][i] * e0 + col[8][i] * e1)
                 + (col[5][i] * n0 + col[6][i] * n1)
         };
         let (v_new, z1_new) = (row(0), row(1));
-        let z2_new = z2 - half_dt * (w0 * z1 + w1 * z1_new);
-        let mut theta = th0 + half_dt * (dth0 + w1 * z2_new * (slope2 - gamma * (z1_new + u)));
+        // (29) and θ̂ by the trapezoidal rule, regrouped so that ẑ1 at the end of the
+        // step, the last value to be ready, passes through few operations.
+        let hw1 = half_dt * w1;
+        let z2_new = (z2 - half_dt * w0 * z1) - hw1 * z1_new;
+        let mut theta = (th0 + half_dt * dth0) + hw1 * z2_new * (slope2 - gamma * (z1_new + u));
         let mut phi = theta - c * w1 * w1 * z2_new;
         let (lo, hi) = self.theta_range;
         let projected = theta < lo || theta > hi;
@@ -734,7 +739,7 @@ impl<T: Float> AecConfig<T> {
         } else {
             (z1_new, ad)
         };
-        let u_new = p.inertia * ad_led - p.kv * (w1 - r1) - state.mode.s::<T>() * estimate;
+        let u_new = p.inertia * ad_led - p.kv * e1 - state.mode.s::<T>() * estimate;
         // The general path's checks, in one branch. A sum is finite only if every term is
         // (a NaN or an infinity makes it NaN or infinite), and `0 · sum` is then 0 (see
         // `all_finite`); a finite sum that overflows only sends the sample to the general
@@ -1081,12 +1086,12 @@ impl<T: Float> LinearFlow<T> {
                     x[i][0],
                     x[i][1],
                     (g0[0] + g1[0]) / inertia,
-                    g0[0] * k0 / inertia + g0[1] * k1 + s * k1 * g0[1],
-                    g1[0] * k0 / inertia + g1[1] * k1 + s * k1 * g1[1],
+                    g0[0] * k0 / inertia + g0[1] * k1,
+                    g1[0] * k0 / inertia + g1[1] * k1,
                     g0[1],
                     g1[1],
-                    -s * k1 * g0[1],
-                    -s * k1 * g1[1],
+                    s * k1 * g0[1],
+                    s * k1 * g1[1],
                 ];
                 for (column, value) in table.iter_mut().zip(all) {
                     column[i] = T::of(value);
