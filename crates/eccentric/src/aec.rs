@@ -303,10 +303,16 @@ struct LinearFlow<T> {
     /// The same coefficients by columns, for each mode `s` (0, 1): `columns[s][j][i]`
     /// multiplies the `j`-th of `(v̂, ẑ1, u, v0, v1, n0, n1, v0 − v_d0, v1 − v_d1)` in
     /// row `i` (the last two are `s m_i`).
-    columns: [[[T; 2]; 9]; 2],
+    columns: Aligned<[[[T; 2]; 9]; 2]>,
     half_dt: T,
     two_c_over_dt: T,
 }
+
+/// A value on a 16-byte boundary: an f64 pair of `LinearFlow::columns` is then an
+/// aligned operand that SSE2 arithmetic takes from memory, without a separate load.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[repr(C, align(16))]
+struct Aligned<T>(T);
 
 /// At most this many sample intervals are integrated at once after refused samples; the
 /// time of a longer fault beyond them is skipped (see the module docs).
@@ -704,7 +710,7 @@ impl<T: Float> AecConfig<T> {
         // than the field was stored, which stalls the next update (see
         // docs/performance.md).
         let (e0, e1) = (w0 - r0, w1 - r1);
-        let col = &flow.columns[usize::from(state.last_mode == Mode::Compensator)];
+        let col = &flow.columns.0[usize::from(state.last_mode == Mode::Compensator)];
         let row = |i: usize| {
             (col[0][i] * v_hat + col[1][i] * z1 + col[2][i] * u)
                 + (col[3][i] * w0 + col[4][i] * w1)
@@ -1102,7 +1108,7 @@ impl<T: Float> LinearFlow<T> {
             phi,
             rows,
             mode_rows,
-            columns,
+            columns: Aligned(columns),
             half_dt: T::of(0.5 * dt),
             two_c_over_dt: T::of(inertia * gamma / dt),
         }
