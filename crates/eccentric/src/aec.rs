@@ -91,6 +91,32 @@
 //!     (within the discretisation's own error; no verdict), which is why it is not yet
 //!     the default.
 //!
+//! ### The single step
+//!
+//! The common case of the exponential step — one substep, no reversal handling, the
+//! previous sample accepted — has its own path, built for latency (issue 9; measured in
+//! `docs/performance.md`). It computes the same step with:
+//!
+//! * the flow's two rows written by columns, `x_i = Σ_j C_s[j][i] y_j` over
+//!   `y = (v̂, ẑ1, u, v0, v1, n0, n1, v0 − v_d0, v1 − v_d1)`, one table `C_s` per mode
+//!   computed at construction (the mode terms `s k1 G` are the last two columns; the
+//!   predictor's are zero), so the mode costs no branch;
+//! * `θ̂` carried from the last sample as it is, instead of recomputed from `φ̂` by (25)
+//!   and back (`φ̂` is still stored, `θ̂ − (Jγ/2) v² ẑ2`), which also saves the
+//!   cancellation of the two large terms of (25);
+//! * (29) and the trapezoid of `θ̂` regrouped as
+//!   `ẑ2₁ = (ẑ2₀ − (dt/2) v0 ẑ1₀) − ((dt/2) v1) ẑ1₁` and
+//!   `θ̂₁ = (θ̂₀ + (dt/2) dθ̂₀) + ((dt/2) v1) ẑ2₁ (2 (Jγ/2) v̇ − γ (ẑ1₁ + u))`, so that
+//!   `ẑ1₁`, the last value of the step to be ready, passes through few operations;
+//! * the general path's checks in one branch: the results' sum must be finite (a
+//!   non-finite input makes the command non-finite), and, if the plausibility check
+//!   bounds anything, the range and rate comparisons. A sample that fails any of them is
+//!   handed to the general path unchanged, which refuses it exactly as before.
+//!
+//! The regrouping changes results at rounding level only: against the general path,
+//! sample by sample through injected faults, within 1.5 machine epsilons of the size of
+//! each quantity (tested in f32 and f64).
+//!
 //! The linear interpolation of a smooth velocity has an `O(h²)` error, so the discrete
 //! observer follows the continuous observer driven by the same signals to `O(h²)` with
 //! either integrator (tested). In closed loop the command itself is held, a half-sample
