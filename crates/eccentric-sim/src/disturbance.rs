@@ -26,29 +26,164 @@ pub struct Harmonic {
 }
 
 /// `d(x) = Σ Λ_k cos(n_k ω x + Φ_k)`.
-#[derive(Debug, Clone, PartialEq, Default)]
+///
+/// ## Evaluation: one `sin_cos` for the whole series
+///
+/// A series of several terms is evaluated from the rotation `z = e^{iωx}` alone (one
+/// `sin_cos`): `z^n = cos nωx + i sin nωx` by successive products up to order 8 and by
+/// binary powers above, and
+///
+/// ```text
+/// Λ cos(nωx + Φ) = (Λ cos Φ) cos nωx − (Λ sin Φ) sin nωx,
+/// ```
+///
+/// with `cos Φ` and `sin Φ` computed once, when the series is built
+/// ([`HarmonicSeries::new`]). The simulators evaluate the disturbance at every stage of
+/// every integration step, where a `cos` per term was most of their time (issue 9). The
+/// rounding differs from the term-by-term `cos`, not the accuracy: `z^n` carries the
+/// rounding of `ωx` multiplied by `n`, as `cos(nωx + Φ)` carries the rounding of `nωx`
+/// (tested against an evaluation in double-double arithmetic). A single term keeps the
+/// one `cos`, which is cheaper than a `sin_cos`.
+///
+/// The fields stay public (scenario transforms scale the amplitudes in place); the cached
+/// `cos Φ`, `sin Φ` remember the order and phase they were computed for, and a term whose
+/// order or phase was changed after construction is evaluated term by term, so a stale
+/// cache is never used.
+#[derive(Clone, Default)]
 pub struct HarmonicSeries {
     /// Fundamental frequency `ω` (rad of disturbance phase per rad of argument).
     pub frequency: f64,
     /// The terms.
     pub harmonics: Vec<Harmonic>,
+    /// `(n, Φ, cos Φ, sin Φ)` of each term as built.
+    rotations: Vec<PhaseRotation>,
+    /// The largest order as built.
+    max_order: u32,
+}
+
+/// A term's phase as a rotation, with the order and phase it was computed from.
+#[derive(Debug, Clone, Copy)]
+struct PhaseRotation {
+    order: u32,
+    phase: f64,
+    cos: f64,
+    sin: f64,
+}
+
+impl PhaseRotation {
+    fn of(h: &Harmonic) -> Self {
+        let (sin, cos) = h.phase.sin_cos();
+        Self {
+            order: h.order,
+            phase: h.phase,
+            cos,
+            sin,
+        }
+    }
+
+    fn matches(&self, h: &Harmonic) -> bool {
+        self.order == h.order && self.phase.to_bits() == h.phase.to_bits()
+    }
+}
+
+impl PartialEq for HarmonicSeries {
+    fn eq(&self, other: &Self) -> bool {
+        self.frequency == other.frequency && self.harmonics == other.harmonics
+    }
+}
+
+impl core::fmt::Debug for HarmonicSeries {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("HarmonicSeries")
+            .field("frequency", &self.frequency)
+            .field("harmonics", &self.harmonics)
+            .finish()
+    }
+}
+
+/// Up to this order the powers of `e^{iθ}` are built one by one, a complex product each
+/// (the repetitive-control paper's three harmonics: two products); higher orders, such
+/// as cogging at 12, 18 and 36 a revolution, take binary powers.
+const SEQUENTIAL_ORDERS: usize = 8;
+
+/// `(cos nθ, sin nθ)` from `(cos θ, sin θ)`, by binary powers of `e^{iθ}`.
+fn rotation_power(c: f64, s: f64, n: u32) -> (f64, f64) {
+    let (mut rc, mut rs) = (1.0, 0.0);
+    let (mut bc, mut bs) = (c, s);
+    let mut n = n;
+    while n > 0 {
+        if n & 1 == 1 {
+            (rc, rs) = (rc * bc - rs * bs, rc * bs + rs * bc);
+        }
+        n >>= 1;
+        if n > 0 {
+            (bc, bs) = (bc * bc - bs * bs, 2.0 * bc * bs);
+        }
+    }
+    (rc, rs)
 }
 
 impl HarmonicSeries {
-    /// A single cosine `Λ cos(ω x + Φ)`, the AEC paper's eq. (2).
-    pub fn single(amplitude: f64, frequency: f64, phase: f64) -> Self {
+    /// `Σ Λ_k cos(n_k ω x + Φ_k)` with the terms' phase rotations computed once.
+    pub fn new(frequency: f64, harmonics: Vec<Harmonic>) -> Self {
+        let rotations = harmonics.iter().map(PhaseRotation::of).collect();
+        let max_order = harmonics.iter().map(|h| h.order).max().unwrap_or(0);
         Self {
             frequency,
-            harmonics: vec![Harmonic {
+            harmonics,
+            rotations,
+            max_order,
+        }
+    }
+
+    /// A single cosine `Λ cos(ω x + Φ)`, the AEC paper's eq. (2).
+    pub fn single(amplitude: f64, frequency: f64, phase: f64) -> Self {
+        Self::new(
+            frequency,
+            vec![Harmonic {
                 order: 1,
                 amplitude,
                 phase,
             }],
-        }
+        )
     }
 
     /// `d(x)`.
     pub fn value(&self, x: f64) -> f64 {
+        if self.harmonics.len() < 2 || self.rotations.len() != self.harmonics.len() {
+            return self.value_term_by_term(x);
+        }
+        let (s1, c1) = (self.frequency * x).sin_cos();
+        let mut sum = 0.0;
+        if self.max_order as usize <= SEQUENTIAL_ORDERS {
+            let mut powers = [(1.0, 0.0); SEQUENTIAL_ORDERS + 1];
+            let mut z = (c1, s1);
+            for p in powers.iter_mut().take(self.max_order as usize + 1).skip(1) {
+                *p = z;
+                z = (z.0 * c1 - z.1 * s1, z.0 * s1 + z.1 * c1);
+            }
+            for (h, r) in self.harmonics.iter().zip(&self.rotations) {
+                // A matching term has the order it was built with: within the table.
+                if !r.matches(h) {
+                    return self.value_term_by_term(x);
+                }
+                let (cn, sn) = powers[h.order as usize];
+                sum += h.amplitude * (r.cos * cn - r.sin * sn);
+            }
+            return sum;
+        }
+        for (h, r) in self.harmonics.iter().zip(&self.rotations) {
+            if !r.matches(h) {
+                return self.value_term_by_term(x);
+            }
+            let (cn, sn) = rotation_power(c1, s1, h.order);
+            sum += h.amplitude * (r.cos * cn - r.sin * sn);
+        }
+        sum
+    }
+
+    /// `d(x)` with one `cos` per term.
+    pub fn value_term_by_term(&self, x: f64) -> f64 {
         self.harmonics
             .iter()
             .map(|h| h.amplitude * (f64::from(h.order) * self.frequency * x + h.phase).cos())
@@ -249,9 +384,9 @@ mod tests {
     use proptest::prelude::*;
 
     fn series() -> HarmonicSeries {
-        HarmonicSeries {
-            frequency: 0.7,
-            harmonics: vec![
+        HarmonicSeries::new(
+            0.7,
+            vec![
                 Harmonic {
                     order: 1,
                     amplitude: 2.0,
@@ -268,7 +403,7 @@ mod tests {
                     phase: 1.1,
                 },
             ],
-        }
+        )
     }
 
     #[test]
@@ -284,14 +419,7 @@ mod tests {
 
     #[test]
     fn a_sine_is_a_shifted_cosine() {
-        let s = HarmonicSeries {
-            frequency: 1.0,
-            harmonics: vec![Harmonic {
-                order: 1,
-                amplitude: 2.0,
-                phase: -core::f64::consts::FRAC_PI_2,
-            }],
-        };
+        let s = HarmonicSeries::single(2.0, 1.0, -core::f64::consts::FRAC_PI_2);
         for x in [0.0, 0.4, 2.0, -5.0] {
             assert!((s.value(x) - 2.0 * f64::sin(x)).abs() < 1e-14);
         }
@@ -360,6 +488,164 @@ mod tests {
             assert!((d.value(t, 123.0) - 2.0 * (a - 1.0).cos()).abs() < 1e-12);
             assert_eq!(d.phase(t, 5.0, 5.0), (a, p.frequency(t)));
         }
+    }
+
+    /// Double-double arithmetic (about 106 bits), for a reference evaluation of a series.
+    #[derive(Debug, Clone, Copy)]
+    struct Dd(f64, f64);
+
+    impl Dd {
+        fn quick(s: f64, e: f64) -> Self {
+            let hi = s + e;
+            Dd(hi, e - (hi - s))
+        }
+        fn add(self, o: Dd) -> Dd {
+            let s = self.0 + o.0;
+            let b = s - self.0;
+            let e = (self.0 - (s - b)) + (o.0 - b) + self.1 + o.1;
+            Dd::quick(s, e)
+        }
+        fn mul(self, o: Dd) -> Dd {
+            let p = self.0 * o.0;
+            let e = self.0.mul_add(o.0, -p) + (self.0 * o.1 + self.1 * o.0);
+            Dd::quick(p, e)
+        }
+        fn scale(self, k: f64) -> Dd {
+            self.mul(Dd(k, 0.0))
+        }
+        /// `cos` by argument reduction with a double-double `2π` and the Taylor series.
+        fn cos(self) -> Dd {
+            let tau = Dd(core::f64::consts::TAU, 2.449_293_598_294_706_4e-16);
+            let k = (self.0 / tau.0).round();
+            let r = self.add(tau.scale(-k));
+            let r2 = r.mul(r);
+            let (mut term, mut sum) = (Dd(1.0, 0.0), Dd(1.0, 0.0));
+            for j in 1..40 {
+                let d = f64::from(2 * j - 1) * f64::from(2 * j);
+                term = term.mul(r2).scale(-1.0);
+                let q = term.0 / d;
+                term = Dd::quick(q, ((-q).mul_add(d, term.0) + term.1) / d);
+                sum = sum.add(term);
+            }
+            sum
+        }
+    }
+
+    /// The series in double-double arithmetic from its `f64` parameters and argument.
+    fn reference_value(s: &HarmonicSeries, x: f64) -> f64 {
+        s.harmonics
+            .iter()
+            .map(|h| {
+                let arg = Dd(f64::from(h.order), 0.0)
+                    .mul(Dd(s.frequency, 0.0))
+                    .mul(Dd(x, 0.0))
+                    .add(Dd(h.phase, 0.0));
+                arg.cos().scale(h.amplitude)
+            })
+            .fold(Dd(0.0, 0.0), Dd::add)
+            .0
+    }
+
+    #[test]
+    fn the_double_double_reference_is_a_cosine() {
+        for x in [0.0, 0.3, 1.0, 2.5, -4.0, 100.0, 1234.5] {
+            let c = Dd(x, 0.0).cos().0;
+            assert!((c - x.cos()).abs() <= 2e-16 * (1.0 + x.abs()), "{x}: {c}");
+        }
+        assert_eq!(Dd(0.0, 0.0).cos().0, 1.0);
+    }
+
+    /// The one-`sin_cos` evaluation is as accurate as the term-by-term `cos` against a
+    /// double-double reference, over the arguments the simulations reach (shaft angles
+    /// of up to thousands of radians) and orders up to 36.
+    #[test]
+    fn the_rotation_evaluation_is_as_accurate_as_term_by_term() {
+        let cogging = HarmonicSeries::new(
+            1.0,
+            vec![
+                Harmonic {
+                    order: 12,
+                    amplitude: 0.02,
+                    phase: 0.3,
+                },
+                Harmonic {
+                    order: 18,
+                    amplitude: 0.01,
+                    phase: -1.1,
+                },
+                Harmonic {
+                    order: 36,
+                    amplitude: 0.005,
+                    phase: 2.0,
+                },
+            ],
+        );
+        let rep = HarmonicSeries::new(
+            1.0,
+            (1..=3)
+                .map(|order| Harmonic {
+                    order,
+                    amplitude: [2.0, 1.0, 0.5][order as usize - 1],
+                    phase: -core::f64::consts::FRAC_PI_2,
+                })
+                .collect(),
+        );
+        for (s, span) in [(series(), 3000.0), (rep, 3000.0), (cogging, 500.0)] {
+            let (mut fast, mut direct) = (Vec::new(), Vec::new());
+            // A fixed, irregular set of arguments in [−span, span].
+            let mut state: u64 = 0x9E37_79B9_7F4A_7C15;
+            for _ in 0..4000 {
+                state = state
+                    .wrapping_mul(6_364_136_223_846_793_005)
+                    .wrapping_add(1_442_695_040_888_963_407);
+                let x = span * ((state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0);
+                let r = reference_value(&s, x);
+                fast.push((s.value(x) - r).abs());
+                direct.push((s.value_term_by_term(x) - r).abs());
+            }
+            let rms = |e: &[f64]| (e.iter().map(|v| v * v).sum::<f64>() / e.len() as f64).sqrt();
+            let max = |e: &[f64]| e.iter().copied().fold(0.0, f64::max);
+            let bound = s.peak_bound() * f64::EPSILON * 64.0 * span;
+            assert!(max(&fast) < bound, "{} vs {bound}", max(&fast));
+            assert!(
+                rms(&fast) <= 1.25 * rms(&direct),
+                "rms {} vs {}",
+                rms(&fast),
+                rms(&direct)
+            );
+            assert!(
+                max(&fast) <= 1.5 * max(&direct),
+                "max {} vs {}",
+                max(&fast),
+                max(&direct)
+            );
+            eprintln!(
+                "rms {:.3e} vs {:.3e}, max {:.3e} vs {:.3e}",
+                rms(&fast),
+                rms(&direct),
+                max(&fast),
+                max(&direct)
+            );
+        }
+    }
+
+    #[test]
+    fn a_term_changed_after_construction_is_not_evaluated_from_a_stale_cache() {
+        let mut s = series();
+        s.harmonics[1].phase = 0.9;
+        s.harmonics[2].order = 4;
+        for x in [0.0, 0.5, -3.0, 40.0] {
+            assert_eq!(s.value(x), s.value_term_by_term(x));
+        }
+        // Amplitudes are read live: scaling them keeps the one-`sin_cos` evaluation.
+        let mut t = series();
+        for h in &mut t.harmonics {
+            h.amplitude *= 3.0;
+        }
+        for x in [0.0, 0.5, -3.0, 40.0] {
+            assert!((t.value(x) - 3.0 * series().value(x)).abs() < 1e-14);
+        }
+        assert_eq!(t, HarmonicSeries::new(t.frequency, t.harmonics.clone()));
     }
 
     proptest! {

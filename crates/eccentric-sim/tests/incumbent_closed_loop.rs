@@ -34,9 +34,9 @@ const COGGING: [(f64, f64); 3] = [(0.02, 0.3), (0.01, -1.1), (0.005, 2.0)];
 const SPEEDS: [f64; 7] = [1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0];
 
 fn series(scale: f64) -> HarmonicSeries {
-    HarmonicSeries {
-        frequency: 1.0,
-        harmonics: ORDERS
+    HarmonicSeries::new(
+        1.0,
+        ORDERS
             .iter()
             .zip(COGGING)
             .map(|(&order, (amplitude, phase))| Harmonic {
@@ -45,7 +45,7 @@ fn series(scale: f64) -> HarmonicSeries {
                 phase,
             })
             .collect(),
-    }
+    )
 }
 
 fn truth(x: f64) -> f64 {

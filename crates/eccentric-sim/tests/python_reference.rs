@@ -96,9 +96,9 @@ where
 {
     let plant = RigidRotor {
         inertia: J,
-        disturbance: Disturbance::Position(HarmonicSeries {
-            frequency: 1.0,
-            harmonics: COGGING
+        disturbance: Disturbance::Position(HarmonicSeries::new(
+            1.0,
+            COGGING
                 .iter()
                 .map(|&(order, amplitude, phase)| Harmonic {
                     order,
@@ -106,7 +106,7 @@ where
                     phase,
                 })
                 .collect(),
-        }),
+        )),
         initial_position: 0.0,
         initial_velocity: SPEED,
     };

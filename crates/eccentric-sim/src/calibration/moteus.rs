@@ -401,10 +401,10 @@ mod tests {
         };
         RigidRotor {
             inertia: J,
-            disturbance: Disturbance::Position(HarmonicSeries {
-                frequency: 1.0,
-                harmonics: vec![h(12, 0.02, 0.3), h(18, 0.01, -1.1), h(36, 0.005, 2.0)],
-            }),
+            disturbance: Disturbance::Position(HarmonicSeries::new(
+                1.0,
+                vec![h(12, 0.02, 0.3), h(18, 0.01, -1.1), h(36, 0.005, 2.0)],
+            )),
             initial_position: 0.0,
             initial_velocity: 0.0,
         }

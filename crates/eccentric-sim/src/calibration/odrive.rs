@@ -303,9 +303,9 @@ mod tests {
     fn rotor() -> RigidRotor {
         RigidRotor {
             inertia: 0.0022,
-            disturbance: Disturbance::Position(HarmonicSeries {
-                frequency: 1.0,
-                harmonics: vec![
+            disturbance: Disturbance::Position(HarmonicSeries::new(
+                1.0,
+                vec![
                     Harmonic {
                         order: 12,
                         amplitude: 0.02,
@@ -322,7 +322,7 @@ mod tests {
                         phase: 2.0,
                     },
                 ],
-            }),
+            )),
             initial_position: 0.0,
             initial_velocity: 0.0,
         }

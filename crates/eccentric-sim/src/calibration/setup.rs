@@ -280,9 +280,9 @@ mod tests {
     fn rotor() -> RigidRotor {
         RigidRotor {
             inertia: J,
-            disturbance: Disturbance::Position(HarmonicSeries {
-                frequency: 1.0,
-                harmonics: vec![
+            disturbance: Disturbance::Position(HarmonicSeries::new(
+                1.0,
+                vec![
                     Harmonic {
                         order: 12,
                         amplitude: 0.02,
@@ -294,7 +294,7 @@ mod tests {
                         phase: -1.1,
                     },
                 ],
-            }),
+            )),
             initial_position: 0.0,
             initial_velocity: 0.0,
         }

@@ -298,10 +298,10 @@ pub(super) fn position_series(
     raw: &[HarmonicRaw],
     start: Option<f64>,
 ) -> Result<Disturbance, ScenarioError> {
-    let series = HarmonicSeries {
-        frequency: ck.positive(&p.key("frequency"), frequency)?,
-        harmonics: harmonics(doc, ck, p, raw)?,
-    };
+    let series = HarmonicSeries::new(
+        ck.positive(&p.key("frequency"), frequency)?,
+        harmonics(doc, ck, p, raw)?,
+    );
     Ok(match start {
         None => Disturbance::Position(series),
         Some(start) => Disturbance::SwitchedPosition {
@@ -374,10 +374,7 @@ fn time_disturbance(
     let profile = parse(ck, &fp, fv)?;
     Ok(Some(Disturbance::Time {
         profile,
-        series: HarmonicSeries {
-            frequency: 1.0,
-            harmonics,
-        },
+        series: HarmonicSeries::new(1.0, harmonics),
     }))
 }
 
