@@ -172,6 +172,54 @@ fn scenario(name: &str) -> Scenario {
     .unwrap()
 }
 
+/// The shipped angle-sampled scenarios integrate with adaptive Dormand–Prince at
+/// rtol 1e-12 (issue 9): against a tight reference (Dormand–Prince at rtol 1e-13 with
+/// steps of at most 10 µs), Fig. 2's start from rest, switch-in and first reference step
+/// come out more than a hundred times closer than with the RK4 the scenarios had
+/// (10 steps of at most 0.1 ms an interval), at every angle sample: the speed 1.2e-9 rad/s
+/// from the reference against 6.2e-5, the command 1.4e-8 against 7.4e-4 N m, the sample
+/// instants 5.7e-11 against 3.9e-8 s.
+#[test]
+fn the_shipped_integrator_is_more_accurate_than_the_rk4_it_replaced() {
+    let mut s = scenario("rep-fig2.toml");
+    assert!(matches!(
+        s.simulation.integrator,
+        Integrator::DormandPrince { rtol, .. } if rtol == 1e-12
+    ));
+    s.simulation.duration = 7.0;
+    let run = |integrator: Integrator| {
+        let mut s = s.clone();
+        s.simulation.integrator = integrator;
+        let r = s.run_one(&s.controllers[0]);
+        assert!(r.stop.is_none());
+        r
+    };
+    let shipped = run(s.simulation.integrator);
+    let rk4 = run(Integrator::Rk4 { substeps: 10 });
+    let reference = run(Integrator::DormandPrince {
+        rtol: 1e-13,
+        atol: 1e-14,
+        max_step: 1e-5,
+    });
+    let worst = |r: &Simulated, column: &str| -> f64 {
+        let (a, b) = (
+            r.trace.column(column).unwrap(),
+            reference.trace.column(column).unwrap(),
+        );
+        assert_eq!(a.len(), b.len(), "one row per angle sample in each");
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max)
+    };
+    for column in ["velocity", "u", "t"] {
+        let (new, old) = (worst(&shipped, column), worst(&rk4, column));
+        eprintln!("{column}: dopri5 {new:.3e}, rk4 {old:.3e}");
+        assert!(new < 1e-2 * old, "{column}: {new:e} against {old:e}");
+    }
+    assert!(worst(&shipped, "velocity") < 1e-8);
+}
+
 #[test]
 fn the_scenario_files_run_one_row_per_angle_sample() {
     let s = scenario("rep-fig2.toml");
@@ -217,12 +265,21 @@ fn an_output_disturbance_is_rejected_too() {
     // v2(θ) = 0.5 sin θ + 0.2 cos 2θ on the speed (eq. (1)'s second line), from t = 1 s at
     // 10 rad/s: the sampled error falls to the rounding level in a few revolutions.
     let mut p = rotor(0.1, 1.0, 1.0, 10.0);
-    let mut series = HarmonicSeries::single(0.5, 1.0, -std::f64::consts::FRAC_PI_2);
-    series.harmonics.push(eccentric_sim::disturbance::Harmonic {
-        order: 2,
-        amplitude: 0.2,
-        phase: 0.0,
-    });
+    let series = HarmonicSeries::new(
+        1.0,
+        vec![
+            eccentric_sim::disturbance::Harmonic {
+                order: 1,
+                amplitude: 0.5,
+                phase: -std::f64::consts::FRAC_PI_2,
+            },
+            eccentric_sim::disturbance::Harmonic {
+                order: 2,
+                amplitude: 0.2,
+                phase: 0.0,
+            },
+        ],
+    );
     p.output_disturbance = Disturbance::SwitchedPosition { series, start: 1.0 };
     let k1_bar = design_k1(11, 1.0, ControlPenalty::StepIncrements)
         .unwrap()

@@ -20,9 +20,15 @@
 //! longer than `sample_time` (a short period `L` at low speed, or a start from rest) a step
 //! is `sample_time / substeps`, not `sample_time`. That makes such runs cost a floor of
 //! `substeps / sample_time` steps a second whatever `L` (docs/performance.md, "How cost
-//! grows"); capping after the division instead would take up to `substeps` times fewer
-//! steps there, but would change every angle-sampled result the report prints, and is
-//! left for a change that shows its accuracy against Dormand–Prince. After each step the angle is compared
+//! grows"); RK4's accuracy is set by its step, and the rule keeps it.
+//!
+//! An adaptive integrator (Dormand–Prince, exponential RK4) meets its own tolerance
+//! whatever span it is handed, so for it the cap applies after the division:
+//! `h = min(τ̂ / 10, sample_time)`, ten spans an interval (the dense trace's points
+//! between the samples), each divided as the tolerance requires. At low speed that is
+//! up to ten times fewer spans than RK4's rule; the shipped angle-sampled scenarios use
+//! Dormand–Prince at rtol 1e-12 and are more accurate for it than with RK4 (tested in
+//! `tests/repetitive_closed_loop.rs`). After each step the angle is compared
 //! with the next target; when a step crosses it, the crossing instant `t*` is located by
 //! Newton's method on `s ↦ θ(t_j + s) − θ_k` (the derivative is the speed), safeguarded by
 //! bisection in `[0, h]`, where `θ(t_j + s)` is one integrator step of length `s` from the
@@ -155,6 +161,14 @@ pub(super) fn run<R: Record>(
     // Only RK4 is stateless between calls: Dormand–Prince carries its step size, so for
     // it the located sample is integrated again from the step's start, as it always was.
     let reuse_trial = matches!(solver, Solver::Rk4 { .. });
+    // RK4's steps are capped at `sample_time / substeps` (its accuracy is set by the step);
+    // an adaptive solver meets its tolerance within whatever step it is given, so its
+    // steps are capped at `sample_time` itself.
+    let cap = if reuse_trial {
+        sim.sample_time
+    } else {
+        sim.sample_time * f64::from(per_interval)
+    };
     let mut start = vec![0.0; n];
     let mut trial = vec![0.0; n];
     let mut best_state = vec![0.0; n];
@@ -200,17 +214,8 @@ pub(super) fn run<R: Record>(
             if t >= end {
                 break Leg::End;
             }
-            let h = step(
-                plant,
-                t,
-                &x,
-                v,
-                &mut probe,
-                &mut dx,
-                u,
-                angle,
-                sim.sample_time,
-            ) / f64::from(per_interval);
+            let h =
+                step(plant, t, &x, v, &mut probe, &mut dx, u, angle, cap) / f64::from(per_interval);
             // The floor keeps a shaft that coasts to a stop from taking ever shorter steps.
             let h = h.clamp(1e-4 * sim.sample_time, sim.sample_time);
             let last = t + h >= end;
