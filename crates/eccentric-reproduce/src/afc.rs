@@ -30,9 +30,16 @@ const PAPER: &str = "X. Guo and M. Bodson, “Adaptive cancellation of a sinusoi
                      disturbance with rapidly varying frequency using an augmented error \
                      algorithm”";
 
-/// Step of the continuous-time reference integrations (s): `g |w_F|² h ≤ 0.3` at the
-/// first resonance, well inside RK4's stability region.
-const CONTINUOUS_STEP: f64 = 2e-5;
+/// Output spacing of the continuous-time reference integrations (s): the instants at
+/// which a divergence is detected and Lemma 1's ‖φ‖ is read.
+const CONTINUOUS_OUTPUT: f64 = 1e-3;
+/// Relative tolerance of those integrations (adaptive Dormand–Prince 5(4), the step
+/// chosen between outputs): as close to a fine RK4 reference as the 20 µs RK4 they
+/// replaced, both at the rounding floor, in about a seventh of the time (issue 9;
+/// `afc_theory`'s test).
+const CONTINUOUS_RTOL: f64 = 1e-13;
+/// How the reports name that integration.
+const CONTINUOUS_TEXT: &str = "Dormand–Prince, rtol 1e-13, read every 1 ms";
 
 /// The σ of the robustness sweep (Fig. 12 and beyond).
 const SIGMAS: [f64; 16] = [
@@ -159,12 +166,13 @@ fn continuous_divergence(s: &Scenario, name: &str) -> Measured<Option<f64>> {
     let spec = spec(s, name)?;
     let m = continuous(s, spec)?;
     let mut x = m.initial_state(spec.theta0);
-    let steps = (s.simulation.duration / CONTINUOUS_STEP).round() as usize;
-    Ok(m.integrate(
+    let outputs = (s.simulation.duration / CONTINUOUS_OUTPUT).round() as usize;
+    Ok(m.integrate_adaptive(
         &mut x,
         0.0,
         s.simulation.duration,
-        steps,
+        outputs,
+        CONTINUOUS_RTOL,
         s.simulation.divergence_threshold,
         |_, _| {},
     ))
@@ -764,11 +772,10 @@ fn fig11_claims(out: &mut Part<'_>, res: &ScenarioResult) -> [Measured<Measureme
                 "sampled loop: {} at t = {:.2} s; max|y| per 0.1 s grows as e^(λt), λ = \
                  {rate:.1} 1/s (doubling every {:.0} ms; fit over [{a:.2}, {b:.2}] s, R² = \
                  {r2:.2}; the growth comes in bursts as ω_d sweeps); continuous-time loop \
-                 (RK4, {} µs): {}",
+                 ({CONTINUOUS_TEXT}): {}",
                 stop.reason,
                 stop.t,
                 1e3 * std::f64::consts::LN_2 / rate,
-                CONTINUOUS_STEP * 1e6,
                 match cont_stop {
                     Some(t) => format!(
                         "diverges too (a state above {:.0e} at t = {t:.2} s)",
@@ -958,25 +965,33 @@ fn theory_claims(out: &mut Part<'_>, res: &ScenarioResult) -> [Measured<Measurem
             .nominal_parameters()
             .ok_or("the disturbance is not a single fundamental")?;
         let mut x = m.initial_state(spec0.theta0);
-        let steps = (s.simulation.duration / CONTINUOUS_STEP).round() as usize;
+        let outputs = (s.simulation.duration / CONTINUOUS_OUTPUT).round() as usize;
         let mut last = f64::INFINITY;
         let (mut worst, mut first, mut pts_t, mut pts_n) =
             (f64::NEG_INFINITY, f64::NAN, Vec::new(), Vec::new());
         let mut k = 0usize;
-        let stop = m.integrate(&mut x, 0.0, s.simulation.duration, steps, 1e9, |t, x| {
-            let l = m.layout();
-            let n = (x[l.theta()] - ts[0]).hypot(x[l.theta() + 1] - ts[1]);
-            if first.is_nan() {
-                first = n;
-            }
-            worst = worst.max(n - last);
-            last = n;
-            if k.is_multiple_of(500) {
-                pts_t.push(t);
-                pts_n.push(n);
-            }
-            k += 1;
-        });
+        let stop = m.integrate_adaptive(
+            &mut x,
+            0.0,
+            s.simulation.duration,
+            outputs,
+            CONTINUOUS_RTOL,
+            1e9,
+            |t, x| {
+                let l = m.layout();
+                let n = (x[l.theta()] - ts[0]).hypot(x[l.theta() + 1] - ts[1]);
+                if first.is_nan() {
+                    first = n;
+                }
+                worst = worst.max(n - last);
+                last = n;
+                if k.is_multiple_of(10) {
+                    pts_t.push(t);
+                    pts_n.push(n);
+                }
+                k += 1;
+            },
+        );
         if stop.is_some() {
             return Err("the continuous loop diverged".into());
         }
@@ -995,10 +1010,10 @@ fn theory_claims(out: &mut Part<'_>, res: &ScenarioResult) -> [Measured<Measurem
                 Observation::Value(r2),
             ]),
             ours: format!(
-                "continuous loop of Fig. 11 (RK4, {} µs): ‖φ‖ from {first:.3} to {last:.1e} at \
-                 {:.0} s; largest step-to-step increase {:.1e} (relative to ‖φ(0)‖); fitted \
+                "continuous loop of Fig. 11 ({CONTINUOUS_TEXT}): ‖φ‖ from {first:.3} to \
+                 {last:.1e} at {:.0} s; largest increase between readings {:.1e} (relative \
+                 to ‖φ(0)‖); fitted \
                  ln‖φ‖ slope −{:.2} 1/s (R² = {r2:.2}) over [0, {:.1}] s",
-                CONTINUOUS_STEP * 1e6,
                 s.simulation.duration,
                 worst.max(0.0) / first,
                 -rate,
@@ -1025,18 +1040,26 @@ fn theory_claims(out: &mut Part<'_>, res: &ScenarioResult) -> [Measured<Measurem
         let horizon = 5.0;
         let m = continuous(s, spec0)?;
         let mut x = m.initial_state(spec0.theta0);
-        let steps = (horizon / CONTINUOUS_STEP).round() as usize;
+        let outputs = (horizon / CONTINUOUS_OUTPUT).round() as usize;
         let (mut ct, mut cth) = (Vec::new(), Vec::new());
-        let stride = (1e-2 / CONTINUOUS_STEP).round() as usize;
+        let stride = (1e-2 / CONTINUOUS_OUTPUT).round() as usize;
         let mut k = 0usize;
-        m.integrate(&mut x, 0.0, horizon, steps, 1e9, |t, x| {
-            if k.is_multiple_of(stride) {
-                let l = m.layout();
-                ct.push(t);
-                cth.push([x[l.theta()], x[l.theta() + 1]]);
-            }
-            k += 1;
-        });
+        m.integrate_adaptive(
+            &mut x,
+            0.0,
+            horizon,
+            outputs,
+            CONTINUOUS_RTOL,
+            1e9,
+            |t, x| {
+                if k.is_multiple_of(stride) {
+                    let l = m.layout();
+                    ct.push(t);
+                    cth.push([x[l.theta()], x[l.theta() + 1]]);
+                }
+                k += 1;
+            },
+        );
         let mut gaps = Vec::new();
         for h in CONVERGENCE_SAMPLE_TIMES {
             let mut sp = spec0.clone();

@@ -11,13 +11,17 @@
 //! dθ/dt = −g w_F e
 //! ```
 //!
-//! integrated by classical RK4 with a fixed step. With `P̂` equal to the plant's path
+//! integrated by classical RK4 with a fixed step ([`ContinuousAfc::integrate`]) or by
+//! adaptive Dormand–Prince 5(4) between output instants
+//! ([`ContinuousAfc::integrate_adaptive`], what the reproduction uses: at rtol 1e-13 it
+//! is as close to a 2.5 µs RK4 reference as RK4 at 20 µs is, both at the rounding
+//! floor, in about a seventh of the time; tested). With `P̂` equal to the plant's path
 //! from `ū` to `y` and zero initial conditions, `e = w_Fᵀ(θ − θ*)` along the solution
 //! (the paper's eq. (10)), so `‖θ − θ*‖` never increases (Lemma 1).
 
 use crate::disturbance::{Disturbance, FrequencyProfile, HarmonicSeries};
 use crate::lti::{LtiError, StateSpace, TransferFunction};
-use crate::ode::Rk4;
+use crate::ode::{DormandPrince, Rk4};
 use eccentric::afc::Algorithm;
 
 /// A dense matrix in row-major order, for allocation-free products in the inner loop.
@@ -327,6 +331,47 @@ impl ContinuousAfc {
     }
 }
 
+impl ContinuousAfc {
+    /// Integrates from `t0` to `t1` by adaptive Dormand–Prince 5(4) (relative tolerance
+    /// `rtol`, absolute `1e-3 · rtol`), calling `visit(t, x)` at `t0` and at the
+    /// `outputs` equally spaced instants after it, the last at `t1`; stops early
+    /// (returning the output instant reached) if a state exceeds `limit` in magnitude or
+    /// becomes non-finite there, or if the solver cannot meet the tolerance (a state
+    /// growing without bound). The step adapts between outputs, never across one, so
+    /// each visited state is the solution at its instant to the tolerance.
+    #[allow(clippy::too_many_arguments)]
+    pub fn integrate_adaptive(
+        &self,
+        x: &mut [f64],
+        t0: f64,
+        t1: f64,
+        outputs: usize,
+        rtol: f64,
+        limit: f64,
+        mut visit: impl FnMut(f64, &[f64]),
+    ) -> Option<f64> {
+        let h = (t1 - t0) / outputs as f64;
+        let mut dp = DormandPrince::new(x.len(), rtol, 1e-3 * rtol, h);
+        let mut last = self.time_terms(t0);
+        let mut f = |t: f64, x: &[f64], dx: &mut [f64]| {
+            if t.to_bits() != last.t.to_bits() {
+                last = self.time_terms(t);
+            }
+            self.eval_at(&last, x, Some(dx));
+        };
+        visit(t0, x);
+        for k in 0..outputs {
+            let (a, b) = (t0 + k as f64 * h, t0 + (k + 1) as f64 * h);
+            let failed = dp.advance(&mut f, a, b, x).is_err();
+            if failed || x.iter().any(|v| !v.is_finite() || v.abs() > limit) {
+                return Some(b);
+            }
+            visit(b, x);
+        }
+        None
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -399,6 +444,63 @@ mod tests {
         }
         assert!(a.iter().zip(&b).all(|(p, q)| p.to_bits() == q.to_bits()));
         assert!(a.iter().any(|v| *v != 0.0));
+    }
+
+    /// The adaptive integration the reproduction uses is as accurate as the 20 µs RK4
+    /// it replaced: against RK4 at 2.5 µs (truncation error 8⁴ = 4096 times below the
+    /// 20 µs one's) over 3 s of Fig. 11's augmented-error loop; and the gradient law
+    /// diverges under it too.
+    #[test]
+    fn the_adaptive_integration_is_closer_to_a_fine_reference_than_rk4_at_20_us() {
+        let m = paper_loop(Algorithm::AugmentedError);
+        let (t1, outputs) = (3.0, 3_000);
+        let run_rk4 = |steps: usize| {
+            let mut x = m.initial_state([0.0, 0.0]);
+            let mut at = Vec::new();
+            let stride = steps / outputs;
+            let mut k = 0usize;
+            m.integrate(&mut x, 0.0, t1, steps, 1e9, |_, x| {
+                if k.is_multiple_of(stride) {
+                    at.push(x.to_vec());
+                }
+                k += 1;
+            });
+            at
+        };
+        let fine = run_rk4(1_200_000);
+        let coarse = run_rk4(150_000);
+        let mut adaptive = Vec::new();
+        let stop = m.integrate_adaptive(
+            &mut m.initial_state([0.0, 0.0]),
+            0.0,
+            t1,
+            outputs,
+            1e-13,
+            1e9,
+            |_, x| adaptive.push(x.to_vec()),
+        );
+        assert!(stop.is_none());
+        assert_eq!((adaptive.len(), coarse.len()), (fine.len(), fine.len()));
+        let th = m.layout().theta();
+        let worst = |a: &[Vec<f64>]| {
+            a.iter()
+                .zip(&fine)
+                .map(|(p, q)| (p[th] - q[th]).hypot(p[th + 1] - q[th + 1]))
+                .fold(0.0, f64::max)
+        };
+        let (ours, rk4) = (worst(&adaptive), worst(&coarse));
+        // Both are at the rounding floor of the reference's 1.2 M steps (1.5e-13 and
+        // 1.8e-13 here); the adaptive run takes about a seventh of RK4's time.
+        assert!(
+            ours <= rk4,
+            "adaptive {ours:e} against RK4 at 20 µs {rk4:e}"
+        );
+        assert!(ours < 3e-13, "{ours:e}");
+
+        let g = paper_loop(Algorithm::Gradient);
+        let mut x = g.initial_state([0.0, 0.0]);
+        let stop = g.integrate_adaptive(&mut x, 0.0, 8.0, 8_000, 1e-13, 1e6, |_, _| {});
+        assert!(stop.is_some(), "the gradient law should diverge within 8 s");
     }
 
     /// The paper's Fig. 11 in continuous time: the gradient law diverges.
