@@ -1241,16 +1241,23 @@ fn fig12_claims(
         let base = spec(s, "sigma_100")?;
         let (plant, _) = lti(s)?;
         let p = plant.command_path().map_err(|e| e.to_string())?;
-        for sigma in SIGMAS {
-            let mut sp = base.clone();
-            sp.plant_estimate = TransferFunction::new(&[sigma], &[1.0, sigma])
-                .map_err(|e| e.to_string())?
-                .series(&p);
-            let r = simulate_spec(s, &sp, &s.simulation)?;
-            sweep_pts.push(match &r.stop {
-                Some(st) => (sigma, None, Some(st.t)),
-                None => (sigma, Some(late_rms(&r.trace, w)? / ol), None),
-            });
+        // The σ are independent runs: spread over the cores, kept in their order.
+        let points: Vec<Measured<(f64, Option<f64>, Option<f64>)>> = SIGMAS
+            .par_iter()
+            .map(|&sigma| {
+                let mut sp = base.clone();
+                sp.plant_estimate = TransferFunction::new(&[sigma], &[1.0, sigma])
+                    .map_err(|e| e.to_string())?
+                    .series(&p);
+                let r = simulate_spec(s, &sp, &s.simulation)?;
+                Ok(match &r.stop {
+                    Some(st) => (sigma, None, Some(st.t)),
+                    None => (sigma, Some(late_rms(&r.trace, w)? / ol), None),
+                })
+            })
+            .collect();
+        for point in points {
+            sweep_pts.push(point?);
         }
         let is_good = |v: &Option<f64>| v.is_some_and(|x| x < GOOD);
         let smallest_good = sweep_pts
