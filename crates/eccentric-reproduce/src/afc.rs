@@ -136,7 +136,8 @@ fn simulate_spec(s: &Scenario, spec: &AfcSpec, sim: &Simulation) -> Measured<Sim
     ))
 }
 
-/// The scenario's timing with another sample time (the plant's RK4 step kept).
+/// The scenario's timing with another sample time (the plant's integration kept: RK4's step
+/// length, or the adaptive integrator's tolerances).
 fn resampled(s: &Scenario, h: f64, duration: f64) -> Simulation {
     let mut sim = s.simulation;
     let ratio = h / sim.sample_time;

@@ -252,3 +252,53 @@ fn fig14_control_on_the_first_mass() {
     );
     assert!(header.contains(&"u_bar"));
 }
+
+/// The shipped AFC scenarios integrate the plant with adaptive Dormand–Prince at
+/// rtol 1e-13, atol 1e-16 (issue 9): over Fig. 11's first 5 s, the augmented-error
+/// loop's output, command and θ at every sample are closer to a fine reference (RK4,
+/// 100 substeps a millisecond: truncation error 10⁴ times below 10 substeps') than the
+/// RK4 with 10 substeps the scenarios had (y: 3.5e-14 against 1.3e-13), in about 60 %
+/// of its time. (The absolute tolerance matters: y tends to zero, and with atol 1e-14
+/// the error was 7.7e-13.)
+#[test]
+fn the_shipped_integrator_is_as_accurate_as_the_rk4_it_replaced() {
+    let mut s = scenario("afc-fig11");
+    assert!(matches!(
+        s.simulation.integrator,
+        Integrator::DormandPrince { rtol, atol, .. } if rtol == 1e-13 && atol == 1e-16
+    ));
+    s.simulation.duration = 5.0;
+    let c = s
+        .controllers
+        .iter()
+        .find(|c| c.name == "augmented_error")
+        .unwrap()
+        .clone();
+    let run = |integrator: Integrator| {
+        let mut s = s.clone();
+        s.simulation.integrator = integrator;
+        let r = s.run_one(&c);
+        assert!(r.stop.is_none());
+        r
+    };
+    let shipped = run(s.simulation.integrator);
+    let rk4 = run(Integrator::Rk4 { substeps: 10 });
+    let reference = run(Integrator::Rk4 { substeps: 100 });
+    let worst = |r: &Simulated, column: &str| -> f64 {
+        let (a, b) = (
+            r.trace.column(column).unwrap(),
+            reference.trace.column(column).unwrap(),
+        );
+        assert_eq!(a.len(), b.len());
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max)
+    };
+    for column in ["y", "u", "theta_c", "theta_s"] {
+        let (new, old) = (worst(&shipped, column), worst(&rk4, column));
+        eprintln!("{column}: dopri5 {new:.3e}, rk4 {old:.3e}");
+        assert!(new < old, "{column}: {new:e} against {old:e}");
+        assert!(new < 1e-13, "{column}: {new:e}");
+    }
+}
