@@ -112,12 +112,19 @@ def afc_only(text: str, keep: str = "augmented_error") -> str:
 
 
 def dopri(text: str, rtol: float, atol: float) -> str:
-    """A scenario whose plant is integrated by eccentric's Dormand–Prince instead of RK4."""
-    new, n = re.subn(r"(?m)^substeps = \d+[ \t]*$", f'integrator = "dopri5"\nrtol = {rtol!r}\natol = {atol!r}',
-                     text)
-    if n != 1:
-        raise SystemExit("expected one `substeps = N` line in [simulation]")
-    return new
+    """The scenario with its plant integrated by eccentric's Dormand–Prince at these
+    tolerances, whether it shipped with RK4 (`substeps = N`) or with `dopri5` already
+    (its `integrator`, `rtol` and `atol` lines replaced); only `[simulation]` is edited."""
+    m = re.search(r"(?ms)^\[simulation\][^\n]*\n(.*?)(?=^\[)", text)
+    if m is None:
+        raise SystemExit("expected a [simulation] section followed by another section")
+    body, n = re.subn(r"(?m)^(substeps|integrator|rtol|atol) = [^\n]*\n", "", m.group(1))
+    body, k = re.subn(r"(?m)^(sample_time = [^\n]*\n)",
+                      lambda s: s.group(1) + f'integrator = "dopri5"\nrtol = {rtol!r}\natol = {atol!r}\n',
+                      body, count=1)
+    if n == 0 or k != 1:
+        raise SystemExit("expected `sample_time` and `substeps` or `integrator` in [simulation]")
+    return text[:m.start(1)] + body + text[m.end(1):]
 
 
 def eccentric_metrics(out: Path, loop: str) -> dict[str, float]:

@@ -303,8 +303,10 @@ def two_mass(plant: dict) -> control.StateSpace:
 def read_afc(path: Path, controller: str = "augmented_error") -> AfcScenario:
     doc = tomllib.loads(path.read_text())
     duration, h, steps = _simulation(doc)
-    if doc["simulation"].get("integrator", "rk4") != "rk4":
-        raise ScenarioUnsupported("simulation.integrator: the bench reads RK4 scenarios")
+    # The Python loop integrates the plant by its own `Integration`; eccentric's
+    # integrator setting (RK4 or the shipped Dormand–Prince) does not enter it.
+    if doc["simulation"].get("integrator", "rk4") not in ("rk4", "dopri5"):
+        raise ScenarioUnsupported("simulation.integrator: the bench reads `rk4` or `dopri5`")
     p = two_mass(_get(doc, "plant", ""))
     dist = _get(doc, "disturbance", "")
     _only(dist, {"domain", "harmonics", "frequency"}, "disturbance")
