@@ -369,6 +369,13 @@ fn a_bad_plausibility_table_is_refused_at_its_field() {
             says,
         );
     }
+    // The message names the file's field, not the core's `plausible_range`.
+    for (fields, field) in [("min = 5.0, max = 1.0", "max"), ("min = nan", "min")] {
+        let e = parse(&with_plausibility(fields)).expect_err("a bad range");
+        let text = e.to_string();
+        assert!(!text.contains("plausible_range"), "{text}");
+        assert!(text.contains(&format!("`{field}`")), "{text}");
+    }
     let t = with_plausibility("maximum = 1.0");
     let e = parse(&t).expect_err("an unknown field");
     assert!(e.to_string().contains("maximum"), "{e}");

@@ -104,7 +104,11 @@ fn with_plausibility(
             "plausible_range" => "max",
             other => other,
         };
-        doc.error(&pp.key(field), e.to_string())
+        // The message names the file's field, not the core's pair.
+        let message = e
+            .to_string()
+            .replace("`plausible_range`", &format!("`{field}`"));
+        doc.error(&pp.key(field), message)
     })?;
     kind.with_plausibility(check)
         .ok_or_else(|| doc.error(&pp, "the open loop reads no measurement to check"))
