@@ -41,6 +41,10 @@ const CONTINUOUS_RTOL: f64 = 1e-13;
 /// How the reports name that integration.
 const CONTINUOUS_TEXT: &str = "Dormand–Prince, rtol 1e-13, read every 1 ms";
 
+/// One σ of the robustness sweep: σ, the late RMS over the open loop's (a completed run)
+/// and the time the run diverged (one that stopped).
+type SweepPoint = (f64, Option<f64>, Option<f64>);
+
 /// The σ of the robustness sweep (Fig. 12 and beyond).
 const SIGMAS: [f64; 16] = [
     1000.0, 500.0, 300.0, 200.0, 150.0, 100.0, 70.0, 50.0, 30.0, 20.0, 15.0, 10.0, 5.0, 3.0, 2.0,
@@ -1235,7 +1239,7 @@ fn fig12_claims(
     })();
 
     // Where it breaks down: the sweep of σ, on the same plant and disturbance.
-    let mut sweep_pts: Vec<(f64, Option<f64>, Option<f64>)> = Vec::new();
+    let mut sweep_pts: Vec<SweepPoint> = Vec::new();
     let bad = (|| -> Measured<Measurement> {
         let (c, rc) = describe("sigma_10")?;
         let (d, rd) = describe("sigma_1")?;
@@ -1243,7 +1247,7 @@ fn fig12_claims(
         let (plant, _) = lti(s)?;
         let p = plant.command_path().map_err(|e| e.to_string())?;
         // The σ are independent runs: spread over the cores, kept in their order.
-        let points: Vec<Measured<(f64, Option<f64>, Option<f64>)>> = SIGMAS
+        let points: Vec<Measured<SweepPoint>> = SIGMAS
             .par_iter()
             .map(|&sigma| {
                 let mut sp = base.clone();
