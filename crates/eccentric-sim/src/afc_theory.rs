@@ -292,6 +292,21 @@ impl ContinuousAfc {
         }
     }
 
+    /// `f(t, x)` for an integrator starting at `t0`. A Runge–Kutta method's stages often
+    /// share their time (RK4's second and third; a step's last stage and the next step's
+    /// first): the time's terms (three transcendental functions) are kept from one
+    /// evaluation to the next at the same `t`, bit for bit what they would be computed
+    /// again.
+    fn rhs(&self, t0: f64) -> impl FnMut(f64, &[f64], &mut [f64]) + '_ {
+        let mut last = self.time_terms(t0);
+        move |t, x, dx| {
+            if t.to_bits() != last.t.to_bits() {
+                last = self.time_terms(t);
+            }
+            self.eval_at(&last, x, Some(dx));
+        }
+    }
+
     /// Integrates from `t0` to `t1` in `steps` RK4 steps, calling `visit(t, x)` at the
     /// start and after every step; stops early (returning the time reached) if a state
     /// exceeds `limit` in magnitude or becomes non-finite.
@@ -306,17 +321,7 @@ impl ContinuousAfc {
     ) -> Option<f64> {
         let mut rk = Rk4::new(x.len());
         let h = (t1 - t0) / steps as f64;
-        // RK4's second and third stages share their time, and a step's last stage is
-        // often at the next step's first time: the time's terms (three transcendental
-        // functions) are kept from one evaluation to the next at the same `t`, bit for
-        // bit what they would be computed again.
-        let mut last = self.time_terms(t0);
-        let mut f = |t: f64, x: &[f64], dx: &mut [f64]| {
-            if t.to_bits() != last.t.to_bits() {
-                last = self.time_terms(t);
-            }
-            self.eval_at(&last, x, Some(dx));
-        };
+        let mut f = self.rhs(t0);
         visit(t0, x);
         for k in 0..steps {
             let t = t0 + k as f64 * h;
@@ -329,9 +334,7 @@ impl ContinuousAfc {
         }
         None
     }
-}
 
-impl ContinuousAfc {
     /// Integrates from `t0` to `t1` by adaptive Dormand–Prince 5(4) (relative tolerance
     /// `rtol`, absolute `1e-3 · rtol`), calling `visit(t, x)` at `t0` and at the
     /// `outputs` equally spaced instants after it, the last at `t1`; stops early
@@ -352,13 +355,7 @@ impl ContinuousAfc {
     ) -> Option<f64> {
         let h = (t1 - t0) / outputs as f64;
         let mut dp = DormandPrince::new(x.len(), rtol, 1e-3 * rtol, h);
-        let mut last = self.time_terms(t0);
-        let mut f = |t: f64, x: &[f64], dx: &mut [f64]| {
-            if t.to_bits() != last.t.to_bits() {
-                last = self.time_terms(t);
-            }
-            self.eval_at(&last, x, Some(dx));
-        };
+        let mut f = self.rhs(t0);
         visit(t0, x);
         for k in 0..outputs {
             let (a, b) = (t0 + k as f64 * h, t0 + (k + 1) as f64 * h);

@@ -136,6 +136,21 @@ impl HarmonicSeries {
         }
     }
 
+    /// `Σ Λ_k cos(n_k ω x + Φ_k)` from `(n_k, Λ_k, Φ_k)`: order, amplitude, phase (rad).
+    pub fn from_terms(frequency: f64, terms: &[(u32, f64, f64)]) -> Self {
+        Self::new(
+            frequency,
+            terms
+                .iter()
+                .map(|&(order, amplitude, phase)| Harmonic {
+                    order,
+                    amplitude,
+                    phase,
+                })
+                .collect(),
+        )
+    }
+
     /// A single cosine `Λ cos(ω x + Φ)`, the AEC paper's eq. (2).
     pub fn single(amplitude: f64, frequency: f64, phase: f64) -> Self {
         Self::new(
@@ -560,26 +575,8 @@ mod tests {
     /// of up to thousands of radians) and orders up to 36.
     #[test]
     fn the_rotation_evaluation_is_as_accurate_as_term_by_term() {
-        let cogging = HarmonicSeries::new(
-            1.0,
-            vec![
-                Harmonic {
-                    order: 12,
-                    amplitude: 0.02,
-                    phase: 0.3,
-                },
-                Harmonic {
-                    order: 18,
-                    amplitude: 0.01,
-                    phase: -1.1,
-                },
-                Harmonic {
-                    order: 36,
-                    amplitude: 0.005,
-                    phase: 2.0,
-                },
-            ],
-        );
+        let cogging =
+            HarmonicSeries::from_terms(1.0, &[(12, 0.02, 0.3), (18, 0.01, -1.1), (36, 0.005, 2.0)]);
         let rep = HarmonicSeries::new(
             1.0,
             (1..=3)

@@ -297,31 +297,15 @@ pub fn map_json(calibration: &Calibration) -> Option<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::disturbance::{Disturbance, Harmonic, HarmonicSeries};
+    use crate::disturbance::{Disturbance, HarmonicSeries};
     use crate::plant::RigidRotor;
 
     fn rotor() -> RigidRotor {
         RigidRotor {
             inertia: 0.0022,
-            disturbance: Disturbance::Position(HarmonicSeries::new(
+            disturbance: Disturbance::Position(HarmonicSeries::from_terms(
                 1.0,
-                vec![
-                    Harmonic {
-                        order: 12,
-                        amplitude: 0.02,
-                        phase: 0.3,
-                    },
-                    Harmonic {
-                        order: 18,
-                        amplitude: 0.01,
-                        phase: -1.1,
-                    },
-                    Harmonic {
-                        order: 36,
-                        amplitude: 0.005,
-                        phase: 2.0,
-                    },
-                ],
+                &[(12, 0.02, 0.3), (18, 0.01, -1.1), (36, 0.005, 2.0)],
             )),
             initial_position: 0.0,
             initial_velocity: 0.0,

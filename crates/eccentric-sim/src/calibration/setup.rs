@@ -272,7 +272,7 @@ pub fn disturbance_orders(rotor: &RigidRotor) -> Vec<u32> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::disturbance::{Disturbance, Harmonic, HarmonicSeries};
+    use crate::disturbance::{Disturbance, HarmonicSeries};
     use eccentric::pi::PiParams;
 
     const J: f64 = 0.0022;
@@ -280,20 +280,9 @@ mod tests {
     fn rotor() -> RigidRotor {
         RigidRotor {
             inertia: J,
-            disturbance: Disturbance::Position(HarmonicSeries::new(
+            disturbance: Disturbance::Position(HarmonicSeries::from_terms(
                 1.0,
-                vec![
-                    Harmonic {
-                        order: 12,
-                        amplitude: 0.02,
-                        phase: 0.3,
-                    },
-                    Harmonic {
-                        order: 18,
-                        amplitude: 0.01,
-                        phase: -1.1,
-                    },
-                ],
+                &[(12, 0.02, 0.3), (18, 0.01, -1.1)],
             )),
             initial_position: 0.0,
             initial_velocity: 0.0,
