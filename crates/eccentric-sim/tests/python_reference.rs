@@ -22,7 +22,7 @@ use eccentric::lookup_table::{
 use eccentric::pi::{PiConfig, PiParams, PiState};
 use eccentric::{Compensator, VelocityInput};
 use eccentric_sim::controller::{Adapted, Controller, Sample};
-use eccentric_sim::disturbance::{Disturbance, Harmonic, HarmonicSeries};
+use eccentric_sim::disturbance::{Disturbance, HarmonicSeries};
 use eccentric_sim::metrics::rms;
 use eccentric_sim::ode::Integrator;
 use eccentric_sim::plant::RigidRotor;
@@ -96,17 +96,7 @@ where
 {
     let plant = RigidRotor {
         inertia: J,
-        disturbance: Disturbance::Position(HarmonicSeries::new(
-            1.0,
-            COGGING
-                .iter()
-                .map(|&(order, amplitude, phase)| Harmonic {
-                    order,
-                    amplitude,
-                    phase,
-                })
-                .collect(),
-        )),
+        disturbance: Disturbance::Position(HarmonicSeries::from_terms(1.0, &COGGING)),
         initial_position: 0.0,
         initial_velocity: SPEED,
     };
