@@ -114,9 +114,10 @@ class AecScenario:
 def read_aec(path: Path) -> AecScenario:
     doc = tomllib.loads(path.read_text())
     duration, h, steps = _simulation(doc)
-    sim = doc["simulation"]
-    if sim.get("integrator", "rk4") != "rk4":
-        raise ScenarioUnsupported("simulation.integrator: the bench reads RK4 scenarios")
+    # As for the AFC: the Python loop integrates the plant by its own `Integration`, and
+    # eccentric's integrator setting (RK4 or the shipped Dormand–Prince) does not enter it.
+    if doc["simulation"].get("integrator", "rk4") not in ("rk4", "dopri5"):
+        raise ScenarioUnsupported("simulation.integrator: the bench reads `rk4` or `dopri5`")
     plant = _get(doc, "plant", "")
     _only(plant, {"type", "inertia", "initial_position", "initial_velocity"}, "plant")
     if plant["type"] != "rigid":

@@ -2,7 +2,7 @@
 
 use crate::claim::{ClaimSpec, Criterion, Measurement, Observation};
 use crate::{Figure, Measured, Results, Section, completed_run, draw_figure, figure_path};
-use eccentric_sim::aec_theory::{ContinuousAec, idx, lyapunov_worst_increase};
+use eccentric_sim::aec_theory::{ContinuousAec, idx, lyapunov_worst_increase_visiting};
 use eccentric_sim::disturbance::Disturbance;
 use eccentric_sim::metrics::{rms, value_at};
 use eccentric_sim::plot::{PanelPlot, Series};
@@ -248,9 +248,24 @@ fn measure(
             model.amplitude
         ),
     };
-    // Theorem 1 along a finely integrated continuous trajectory.
+    // Theorem 1 along a finely integrated continuous trajectory, and the same pass's
+    // θ̂ and V for the figure and the comparison with the sampled loop.
     let steps = (t_end * 20_000.0).round() as usize;
-    let (worst, v0, v_end) = lyapunov_worst_increase(model, t_end, steps);
+    let mut series_t = Vec::new();
+    let mut series_theta = Vec::new();
+    let mut series_v = Vec::new();
+    let stride = 200;
+    let mut k = 0usize;
+    let mut theta_cont = f64::NAN;
+    let (worst, v0, v_end) = lyapunov_worst_increase_visiting(model, t_end, steps, |tt, st, v| {
+        if k.is_multiple_of(stride) {
+            series_t.push(tt);
+            series_theta.push(st[idx::THETA_HAT]);
+            series_v.push(v);
+        }
+        theta_cont = st[idx::THETA_HAT];
+        k += 1;
+    });
     let lyapunov = Measurement {
         observation: Observation::Value(worst),
         ours: format!(
@@ -258,22 +273,6 @@ fn measure(
             worst.max(0.0)
         ),
     };
-    // The sampled implementation against the continuous loop.
-    let mut q = model.initial_state(0.0, 0.0, 0.0);
-    let mut series_t = Vec::new();
-    let mut series_theta = Vec::new();
-    let mut series_v = Vec::new();
-    let stride = 200;
-    let mut k = 0usize;
-    model.integrate(&mut q, 0.0, t_end, steps, |tt, st| {
-        if k.is_multiple_of(stride) {
-            series_t.push(tt);
-            series_theta.push(st[idx::THETA_HAT]);
-            series_v.push(model.lyapunov(tt, st));
-        }
-        k += 1;
-    });
-    let theta_cont = q[idx::THETA_HAT];
     // The sampled loop against the continuous one, at each sample time.
     let gaps: Vec<(f64, f64)> = SAMPLE_TIMES
         .iter()

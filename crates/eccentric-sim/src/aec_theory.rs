@@ -166,6 +166,18 @@ impl ContinuousAec {
 /// paper's Section III loop, relative to `V(0)`, over `[0, t_end]`, within each mode
 /// (`V` jumps up by `½ J k1 e²` when `s` switches on, which Theorem 1 does not exclude).
 pub fn lyapunov_worst_increase(model: &ContinuousAec, t_end: f64, steps: usize) -> (f64, f64, f64) {
+    lyapunov_worst_increase_visiting(model, t_end, steps, |_, _, _| {})
+}
+
+/// [`lyapunov_worst_increase`], with `visit(t, state, V)` called at every step of the
+/// same integration: a caller that also wants the trajectory (the report's figure of θ̂
+/// and `V`) reads it from this one pass instead of integrating the loop a second time.
+pub fn lyapunov_worst_increase_visiting(
+    model: &ContinuousAec,
+    t_end: f64,
+    steps: usize,
+    mut visit: impl FnMut(f64, &[f64], f64),
+) -> (f64, f64, f64) {
     let mut q = model.initial_state(0.0, 0.0, 0.0);
     let v0 = model.lyapunov(0.0, &q);
     let mut prev: Option<(f64, f64)> = None;
@@ -173,6 +185,7 @@ pub fn lyapunov_worst_increase(model: &ContinuousAec, t_end: f64, steps: usize) 
     let mut last = v0;
     model.integrate(&mut q, 0.0, t_end, steps, |t, s| {
         let v = model.lyapunov(t, s);
+        visit(t, s, v);
         if let Some((tp, vp)) = prev
             && model.s(tp) == model.s(t)
         {

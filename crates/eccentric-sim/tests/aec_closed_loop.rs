@@ -333,3 +333,60 @@ fn the_command_lead_cancels_most_of_the_hold_delay() {
         }
     }
 }
+
+/// The Fig. 2 scenario's Dormand–Prince (one step an interval once the step has grown)
+/// against the 10 RK4 substeps a sample it replaced (issue 9), both measured against RK4
+/// with 200 substeps a sample. Both agree with the reference to rounding (about 1e-13
+/// rad/s on the speed: the slow disturbance, 4 rad/s of phase a second, leaves nothing
+/// for either to resolve), so the trace is required only to be as close as RK4's (within
+/// a factor 2, the spread of rounding), and the two numbers the report prints to 12
+/// digits, where the shipped integrator is the closer of the two.
+#[test]
+fn the_shipped_integrator_is_more_accurate_than_the_rk4_it_replaced() {
+    use eccentric_sim::ode::Integrator;
+    let s = Scenario::from_file(&repo_scenario("aec-simulation.toml")).unwrap();
+    assert!(matches!(
+        s.simulation.integrator,
+        Integrator::DormandPrince { rtol, .. } if rtol == 1e-12
+    ));
+    let run = |integrator: Integrator| {
+        let mut s = s.clone();
+        s.simulation.integrator = integrator;
+        let r = s.run_one(&s.controllers[0]);
+        assert!(r.stop.is_none());
+        r.trace
+    };
+    let shipped = run(s.simulation.integrator);
+    let rk4 = run(Integrator::Rk4 { substeps: 10 });
+    let reference = run(Integrator::Rk4 { substeps: 200 });
+    let worst = |tr: &eccentric_sim::trace::TimeResponse, column: &str| -> f64 {
+        let (a, b) = (
+            tr.column(column).unwrap(),
+            reference.column(column).unwrap(),
+        );
+        assert_eq!(a.len(), b.len());
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max)
+    };
+    let relative = |tr: &eccentric_sim::trace::TimeResponse, read: &dyn Fn(&_) -> f64| {
+        let r = read(&reference);
+        ((read(tr) - r) / r).abs()
+    };
+    let theta = |tr: &_| value_at(tr, "theta_hat", 10.0).unwrap();
+    let error = |tr: &_| rms(tr, "error", 0.0, 10.0).unwrap();
+    for column in ["velocity", "theta_hat", "u"] {
+        let (new, old) = (worst(&shipped, column), worst(&rk4, column));
+        eprintln!("{column}: dopri5 {new:.3e}, rk4 {old:.3e}");
+        assert!(
+            new <= 2.0 * old && new < 1e-12,
+            "{column}: {new:e} against {old:e}"
+        );
+    }
+    for (what, read) in [("θ̂(10 s)", &theta as &dyn Fn(&_) -> f64), ("RMS e", &error)] {
+        let (new, old) = (relative(&shipped, read), relative(&rk4, read));
+        eprintln!("{what}: dopri5 {new:.2e}, rk4 {old:.2e}");
+        assert!(new <= old && new < 1e-12, "{what}: {new:e} against {old:e}");
+    }
+}
