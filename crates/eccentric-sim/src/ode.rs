@@ -401,7 +401,13 @@ pub struct ExponentialRk4 {
 
 /// `(φ1, φ2, φ3)(z)` for `z ≤ 0`: by their Taylor series near 0, where the closed forms
 /// cancel, and by the closed forms elsewhere.
+#[cfg(test)]
 fn phi123(z: f64) -> (f64, f64, f64) {
+    phi123_from(z, z.exp_m1())
+}
+
+/// [`phi123`] with `e^z − 1` given (used only where `|z| ≥ 0.5`, by the closed forms).
+fn phi123_from(z: f64, em1: f64) -> (f64, f64, f64) {
     if z == 0.0 {
         (1.0, 0.5, 1.0 / 6.0)
     } else if z.abs() < 0.5 {
@@ -417,7 +423,6 @@ fn phi123(z: f64) -> (f64, f64, f64) {
         }
         (p1, p2, p3)
     } else {
-        let em1 = z.exp_m1();
         let p1 = em1 / z;
         let p2 = (em1 - z) / (z * z);
         let p3 = (em1 - z - 0.5 * z * z) / (z * z * z);
@@ -570,13 +575,18 @@ impl ExponentialRk4 {
                 [1.0, 0.5 * h, 1.0, h / 6.0, h / 3.0, h / 6.0]
             } else {
                 let z = -r * h;
-                // φ1 by expm1 has no cancellation: only φ2, φ3 need the series.
+                // φ1 by expm1 has no cancellation: only φ2, φ3 need the series. One
+                // transcendental a component: e^z = (e^{z/2})² and
+                // e^z − 1 = (e^{z/2} − 1)(e^{z/2} + 1), a product of a small number and
+                // one in [1, 2] for z ≤ 0, so no cancellation either (and no underflow
+                // of `exp` itself, whose slow path a very stiff component used to take).
                 let half = (0.5 * z).exp_m1();
-                let (p1, p2, p3) = phi123(z);
+                let e_half = half + 1.0;
+                let (p1, p2, p3) = phi123_from(z, half * (half + 2.0));
                 [
-                    half + 1.0,
+                    e_half,
                     h * half / z,
-                    z.exp(),
+                    e_half * e_half,
                     h * (p1 - 3.0 * p2 + 4.0 * p3),
                     h * 2.0 * (p2 - 2.0 * p3),
                     h * (4.0 * p3 - p2),

@@ -134,7 +134,11 @@ impl TimeResponse {
         drop(w);
         // The rows hold numbers only, which CSV never quotes: they are written as the
         // `csv` writer would write them, a row at a time, without its per-field scan.
-        let mut buf = ryu::Buffer::new();
+        // Each number is its shortest representation that reads back to the same bits,
+        // by `zmij` (Schubfach): the text `ryu` wrote, but for a `+` in a positive
+        // exponent (`1e+16`, as Python's `repr`), in half `ryu`'s time on this machine
+        // (31.6 against 64.0 ns a number), which was most of the writing of a trace.
+        let mut buf = zmij::Buffer::new();
         let mut line = Vec::with_capacity(32 * self.data.len());
         for r in 0..self.len() {
             line.clear();
@@ -239,7 +243,7 @@ mod tests {
         r.write_csv(&mut ours).unwrap();
         let mut theirs = csv::Writer::from_writer(Vec::new());
         theirs.write_record(["t", "a,b", "y"]).unwrap();
-        let mut buf = ryu::Buffer::new();
+        let mut buf = zmij::Buffer::new();
         for row in &rows {
             theirs
                 .write_record(row.iter().map(|v| buf.format(*v).to_owned()))
