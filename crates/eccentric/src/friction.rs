@@ -161,6 +161,8 @@ pub struct LuGre<T> {
     excess: T,
     /// `1/v0²` (0 without the Stribeck effect).
     inv_v0_sq: T,
+    /// `ln(MIN_POSITIVE)`: below it `e^x` is not a normal number.
+    exp_floor: T,
 }
 
 impl<T: Float> LuGre<T> {
@@ -190,6 +192,7 @@ impl<T: Float> LuGre<T> {
             params,
             excess,
             inv_v0_sq,
+            exp_floor: T::min_positive_value().ln(),
         })
     }
 
@@ -200,8 +203,18 @@ impl<T: Float> LuGre<T> {
 
     /// The friction level `g(v) = F_C + (F_S − F_C) e^{−(v/v0)²}` (N m); `F_C` without
     /// the Stribeck effect.
+    ///
+    /// Past `(v/v0)² > −ln(MIN_POSITIVE)` (about 708 in f64, 87 in f32: 0.27 rad/s at
+    /// the rig's `v0` of 0.01 rad/s) the exponential is below the smallest normal number
+    /// and `F_C` is returned, which is what the sum rounds to there; `exp` itself takes
+    /// its slow underflow path at such arguments, and a rig running at speed asks for
+    /// this at every stage of every step.
     pub fn stribeck_curve(&self, v: T) -> T {
-        self.params.coulomb + self.excess * (-(v * v) * self.inv_v0_sq).exp()
+        let exponent = -(v * v) * self.inv_v0_sq;
+        if exponent < self.exp_floor {
+            return self.params.coulomb;
+        }
+        self.params.coulomb + self.excess * exponent.exp()
     }
 
     /// The bristles' relaxation rate `a(v) = σ0 |v| / g(v)` (1/s): the stiffness of (38).
@@ -622,6 +635,29 @@ mod tests {
         assert!((f(30.0) - (0.38 + 0.011 * 30.0)).abs() < 1e-15);
         assert!((f(-30.0) + 0.71).abs() < 1e-15);
         assert_eq!(f(0.0), 0.0);
+    }
+
+    /// Past the underflow of the exponential the curve returns `F_C` without calling
+    /// `exp`: bit for bit what the formula gives, on both sides of the cut-off and for
+    /// both precisions.
+    fn stribeck_cut_off_is_the_formula<T: Float + core::fmt::Debug>() {
+        let m = model::<T>();
+        let v0 = T::of(0.01);
+        let cut = (-T::min_positive_value().ln()).sqrt() * v0;
+        for k in 0..200 {
+            let v = cut * T::of(0.9 + 0.001 * f64::from(k));
+            for v in [v, -v] {
+                let formula = m.params.coulomb + m.excess * (-(v * v) / (v0 * v0)).exp();
+                assert_eq!(m.stribeck_curve(v), formula, "v = {v:?}");
+            }
+        }
+        assert_eq!(m.stribeck_curve(T::of(40.0)), m.params.coulomb);
+    }
+
+    #[test]
+    fn stribeck_cut_off_is_the_formula_f32_f64() {
+        stribeck_cut_off_is_the_formula::<f32>();
+        stribeck_cut_off_is_the_formula::<f64>();
     }
 
     /// At constant velocity the continuous model settles to g(v) sign(v) + σ2 v.
