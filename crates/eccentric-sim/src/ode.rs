@@ -275,12 +275,16 @@ impl DormandPrince {
                 f.eval(t, x, &mut k0[0]);
             }
             for s in 1..7 {
-                for i in 0..n {
-                    let mut acc = x[i];
-                    for (j, a) in A[s].iter().enumerate().take(s) {
-                        acc += h * a * self.k[j][i];
+                // Stage by stage over whole arrays (the same sums in the same order as
+                // element by element, so bit for bit the same), which the compiler
+                // compiles without a bounds check per term.
+                let tmp = &mut self.tmp[..n];
+                tmp.copy_from_slice(x);
+                for (a, kj) in A[s].iter().zip(&self.k).take(s) {
+                    let ha = h * a;
+                    for (t, k) in tmp.iter_mut().zip(&kj[..n]) {
+                        *t += ha * k;
                     }
-                    self.tmp[i] = acc;
                 }
                 let (_, rest) = self.k.split_at_mut(s);
                 f.eval(t + C[s] * h, &self.tmp, &mut rest[0]);
