@@ -12,6 +12,12 @@ fn paper_scenario(c: &mut Criterion) {
     c.bench_function("aec_simulation_10s_run", |b| {
         b.iter(|| black_box(s.run_one(black_box(&spec))))
     });
+    // The integrator the scenario shipped with before issue 9's second round.
+    let mut rk4 = s.clone();
+    rk4.simulation.integrator = eccentric_sim::ode::Integrator::Rk4 { substeps: 10 };
+    c.bench_function("aec_simulation_10s_run_rk4x10", |b| {
+        b.iter(|| black_box(rk4.run_one(black_box(&spec))))
+    });
 }
 
 /// The rig's Fig. 5 scenario (30 s at 30 rad/s, LuGre friction, encoder): with its
