@@ -375,17 +375,17 @@ fn spectrum_png(
         * 1.1;
     let y_max = if y_max > 0.0 { y_max } else { 1.0 };
     let n = panels.len().max(1) as u32;
-    let root = BitMapBackend::new(path, (900 * n, 540)).into_drawing_area();
-    root.fill(&WHITE).map_err(|x| plot_err(path, x))?;
-    let (head, body) = root.split_vertically(50);
-    head.titled(title, ("sans-serif", 24))
-        .map_err(|x| plot_err(path, x))?;
-    let areas = body.split_evenly((1, n as usize));
-    for (area, (t, hs)) in areas.iter().zip(panels) {
-        draw_spectrum(area, t, hs, kept, y_max, unit).map_err(|m| plot_err(path, m))?;
-    }
-    root.present().map_err(|x| plot_err(path, x))?;
-    Ok(())
+    crate::plot::render_png(path, (900 * n, 540), |root| {
+        root.fill(&WHITE).map_err(|x| plot_err(path, x))?;
+        let (head, body) = root.split_vertically(50);
+        head.titled(title, ("sans-serif", 24))
+            .map_err(|x| plot_err(path, x))?;
+        let areas = body.split_evenly((1, n as usize));
+        for (area, (t, hs)) in areas.iter().zip(panels) {
+            draw_spectrum(area, t, hs, kept, y_max, unit).map_err(|m| plot_err(path, m))?;
+        }
+        root.present().map_err(|x| plot_err(path, x))
+    })
 }
 
 fn fit_png(path: &Path, id: &Identification, unit: &str) -> Result<(), PlotError> {
