@@ -195,6 +195,9 @@ pub struct DormandPrince {
     min_step: f64,
     h: f64,
     fsal_valid: bool,
+    /// The time at which the first-same-as-last stage `k[0]` was evaluated by the last
+    /// accepted step (NaN when none is held).
+    fsal_time: f64,
     steps: u64,
     rejected: u64,
 }
@@ -212,6 +215,7 @@ impl DormandPrince {
             min_step: 1e-14,
             h: max_step.min(1e-4),
             fsal_valid: false,
+            fsal_time: f64::NAN,
             steps: 0,
             rejected: 0,
         }
@@ -220,6 +224,13 @@ impl DormandPrince {
     /// Accepted and rejected steps so far.
     pub fn step_counts(&self) -> (u64, u64) {
         (self.steps, self.rejected)
+    }
+
+    /// `f(t, x)` at the end of the last call, if its last stage was evaluated at exactly
+    /// `t` (the end of the span, unless the span's end rounded differently): what a
+    /// caller holding the same right-hand side would evaluate next, bit for bit.
+    pub fn derivative_at_end(&self, t: f64) -> Option<&[f64]> {
+        (self.fsal_valid && self.fsal_time == t).then_some(&self.k[0][..])
     }
 
     /// Integrates from `t0` to exactly `t1`, overwriting `x`.
@@ -264,6 +275,7 @@ impl DormandPrince {
     ) -> Result<(), OdeError> {
         let n = x.len();
         let mut t = t0;
+        self.fsal_time = f64::NAN;
         while t < t1 {
             let mut h = self.h.min(self.max_step);
             let last = t + h >= t1 || (t1 - (t + h)) < 1e-12 * t1.abs().max(1.0);
@@ -318,6 +330,7 @@ impl DormandPrince {
                 (0.9 * err.powf(-0.2)).clamp(0.2, 5.0)
             };
             if err <= 1.0 {
+                self.fsal_time = t + C[6] * h;
                 t = if last { t1 } else { t + h };
                 x.copy_from_slice(&self.next);
                 // FSAL: the seventh stage is f at the new point.
@@ -393,6 +406,9 @@ pub struct ExponentialRk4 {
     c: Vec<f64>,
     next: Vec<f64>,
     fnext: Vec<f64>,
+    /// The time at which `f0` was evaluated as the last accepted step's `fnext` (NaN when
+    /// none is held).
+    f0_time: f64,
     rtol: f64,
     atol: f64,
     max_step: f64,
@@ -451,6 +467,7 @@ impl ExponentialRk4 {
             c: v(),
             next: v(),
             fnext: v(),
+            f0_time: f64::NAN,
             rtol,
             atol,
             max_step,
@@ -475,6 +492,11 @@ impl ExponentialRk4 {
     /// Accepted steps, rejected steps and evaluations of `f` so far.
     pub fn counts(&self) -> (u64, u64, u64) {
         (self.steps, self.rejected, self.evaluations)
+    }
+
+    /// `f(t, x)` at the end of the last call, as [`DormandPrince::derivative_at_end`].
+    pub fn derivative_at_end(&self, t: f64) -> Option<&[f64]> {
+        (self.f0_time == t).then_some(&self.f0[..])
     }
 
     /// Integrates from `t0` to exactly `t1`, overwriting `x`.
@@ -514,6 +536,7 @@ impl ExponentialRk4 {
         x: &mut [f64],
     ) -> Result<(), OdeError> {
         let mut t = t0;
+        self.f0_time = f64::NAN;
         while t < t1 {
             let mut h = self.h.min(self.max_step);
             let last = t + h >= t1 || (t1 - (t + h)) < 1e-12 * t1.abs().max(1.0);
@@ -537,6 +560,8 @@ impl ExponentialRk4 {
                 (0.9 * err.powf(-0.25)).clamp(0.2, 5.0)
             };
             if err <= 1.0 {
+                // `stages` evaluated `fnext` at `t + h`.
+                self.f0_time = t + h;
                 t = if last { t1 } else { t + h };
                 x.copy_from_slice(&self.next);
                 // The error estimate's evaluation is the next step's first stage.
@@ -707,6 +732,18 @@ impl Solver {
                 atol,
                 max_step,
             } => Solver::ExponentialRk4(ExponentialRk4::new(n, rtol, atol, max_step)),
+        }
+    }
+
+    /// `f(t, x)` as the last call's final stage evaluated it, when that stage was at
+    /// exactly `t` and `x` is the state the call returned, for a caller whose right-hand
+    /// side has not changed since (the angle loop's spans within one sample interval).
+    /// RK4 keeps no such stage.
+    pub fn derivative_at_end(&self, t: f64) -> Option<&[f64]> {
+        match self {
+            Solver::Rk4 { .. } => None,
+            Solver::DormandPrince(dp) => dp.derivative_at_end(t),
+            Solver::ExponentialRk4(e) => e.derivative_at_end(t),
         }
     }
 
@@ -894,6 +931,45 @@ mod tests {
             assert!((c - (em1 - z - 0.5 * z * z) / (z * z * z)).abs() < 1e-13);
         }
         assert_eq!(phi123(0.0), (1.0, 0.5, 1.0 / 6.0));
+    }
+
+    /// The derivative an adaptive solver hands back at a span's end is the evaluation the
+    /// caller would make there, bit for bit, and only at that time.
+    #[test]
+    fn the_derivative_at_a_span_s_end_is_the_right_hand_side_there() {
+        let check = |solver: &mut Solver| {
+            let mut x = [1.0, 0.0];
+            let mut t = 0.0;
+            for k in 1..=20 {
+                let t1 = 0.0137 * f64::from(k);
+                solver.advance(&mut pendulum, t, t1, &mut x).unwrap();
+                t = t1;
+                let mut f = [0.0; 2];
+                pendulum(t, &x, &mut f);
+                assert_eq!(solver.derivative_at_end(t), Some(&f[..]), "at {t}");
+                assert_eq!(solver.derivative_at_end(t + 1e-9), None);
+            }
+        };
+        check(&mut Solver::new(
+            Integrator::DormandPrince {
+                rtol: 1e-10,
+                atol: 1e-12,
+                max_step: 0.1,
+            },
+            2,
+        ));
+        check(&mut Solver::new(
+            Integrator::ExponentialRk4 {
+                rtol: 1e-10,
+                atol: 1e-12,
+                max_step: 0.1,
+            },
+            2,
+        ));
+        let mut rk4 = Solver::new(Integrator::Rk4 { substeps: 3 }, 2);
+        let mut x = [1.0, 0.0];
+        rk4.advance(&mut pendulum, 0.0, 0.1, &mut x).unwrap();
+        assert_eq!(rk4.derivative_at_end(0.1), None);
     }
 
     /// Without stiff rates the exponential method is classical RK4.

@@ -79,7 +79,7 @@ enum Leg {
 /// The time the shaft will take to turn `angle` from `(t, x)` at its present speed `v` and
 /// acceleration `a` (the positive root of `½ a τ² + v τ = angle`; `v/|a|`, the time to
 /// stop, if it will stop first), at most `cap`. `a` is the derivative of the speed along
-/// `dx/dt`, by a forward difference. Leaves `dx = f(t, x, u)` for the step that follows.
+/// `dx/dt` (`dx = f(t, x, u)`, given), by a forward difference.
 #[allow(clippy::too_many_arguments)]
 fn step(
     plant: &dyn Plant,
@@ -87,12 +87,10 @@ fn step(
     x: &[f64],
     v: f64,
     probe: &mut [f64],
-    dx: &mut [f64],
-    u: f64,
+    dx: &[f64],
     angle: f64,
     cap: f64,
 ) -> f64 {
-    plant.derivatives(t, x, u, dx);
     let delta = 1e-7 * cap;
     for ((p, xi), di) in probe.iter_mut().zip(x).zip(dx.iter()) {
         *p = xi + delta * di;
@@ -210,12 +208,21 @@ pub(super) fn run<R: Record>(
         let mut f = crate::plant::Held { plant, u };
         // The speed at (t, x), carried from one step's end to the next step's start.
         let mut v = truth.velocity;
+        // Within the interval the held command, and so the right-hand side, stays: a span
+        // after the first starts from the derivative the solver's last stage left at the
+        // span's end (the same evaluation, bit for bit, when that stage was at exactly
+        // `t`), which saves one evaluation of the plant in seven for Dormand–Prince.
+        let mut first_span = true;
         let leg = loop {
             if t >= end {
                 break Leg::End;
             }
-            let h =
-                step(plant, t, &x, v, &mut probe, &mut dx, u, angle, cap) / f64::from(per_interval);
+            match solver.derivative_at_end(t).filter(|_| !first_span) {
+                Some(d) => dx.copy_from_slice(d),
+                None => plant.derivatives(t, &x, u, &mut dx),
+            }
+            first_span = false;
+            let h = step(plant, t, &x, v, &mut probe, &dx, angle, cap) / f64::from(per_interval);
             // The floor keeps a shaft that coasts to a stop from taking ever shorter steps.
             let h = h.clamp(1e-4 * sim.sample_time, sim.sample_time);
             let last = t + h >= end;
