@@ -89,7 +89,8 @@ fn group<'a>(
     g
 }
 
-/// The AEC paper's Section III scenario (h = 1 ms, 10 RK4 substeps) for 1, 10 and 100 s,
+/// The AEC paper's Section III scenario (h = 1 ms; its plant by 10 RK4 substeps until issue
+/// 9's second round, by `dopri5` since) for 1, 10 and 100 s,
 /// with and without the trace: the cost a sample, and what the trace adds to it.
 fn duration(c: &mut Criterion) {
     let mut g = group(c, "scaling_duration");
@@ -101,7 +102,7 @@ fn duration(c: &mut Criterion) {
 }
 
 /// The same scenario, 1 s, its position-domain disturbance a series of `n` harmonics
-/// (orders 1 … n, amplitudes 0.1/k): the plant evaluates the series at each RK4 stage.
+/// (orders 1 … n, amplitudes 0.1/k): the plant evaluates the series at each stage.
 fn disturbance_harmonics(c: &mut Criterion) {
     let mut g = group(c, "scaling_disturbance_harmonics");
     for n in [1usize, 4, 16] {
