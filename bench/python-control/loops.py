@@ -305,9 +305,11 @@ def read_afc(path: Path, controller: str = "augmented_error") -> AfcScenario:
     doc = tomllib.loads(path.read_text())
     duration, h, steps = _simulation(doc)
     # The Python loop integrates the plant by its own `Integration`; eccentric's
-    # integrator setting (RK4 or the shipped Dormand–Prince) does not enter it.
-    if doc["simulation"].get("integrator", "rk4") not in ("rk4", "dopri5"):
-        raise ScenarioUnsupported("simulation.integrator: the bench reads `rk4` or `dopri5`")
+    # integrator setting (RK4, Dormand–Prince, or the exact LTI step the scenario ships
+    # with) does not enter it.
+    if doc["simulation"].get("integrator", "rk4") not in ("rk4", "dopri5", "exact"):
+        raise ScenarioUnsupported(
+            "simulation.integrator: the bench reads `rk4`, `dopri5` or `exact`")
     p = two_mass(_get(doc, "plant", ""))
     dist = _get(doc, "disturbance", "")
     _only(dist, {"domain", "harmonics", "frequency"}, "disturbance")

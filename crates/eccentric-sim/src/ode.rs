@@ -1,6 +1,6 @@
 //! Ordinary differential equation solvers for the continuous-time plants.
 //!
-//! Three integrators, written here because the crates that offer them either pull a
+//! Four integrators, written here because the crates that offer them either pull a
 //! second linear-algebra stack or allocate at every step:
 //!
 //! * [`Rk4`] — the classical fourth-order Runge–Kutta method with a fixed step: local
@@ -15,11 +15,19 @@
 //!   embedded third-order estimate, for plants that declare a stiff linear rate per
 //!   state ([`Rhs::stiff_rates`]): the stiff part is integrated exactly, so the step
 //!   follows the slow dynamics (the rig's LuGre bristles, relaxing at 27 000 1/s).
+//! * [`LinearExact`] — for a linear time-invariant system that declares its matrix
+//!   ([`Rhs::linear_part`]): the matrix exponential for the state and three-point
+//!   Gauss–Legendre quadrature of the time-varying forcing, order 6, three evaluations
+//!   a step and no step-size control (the AFC paper's two-mass plant).
 //!
 //! A system is a closure `f(t, x, dx)` writing `dx/dt` into `dx`, or any [`Rhs`].
 //! Scratch space is allocated once, when the solver is built.
 
 use thiserror::Error;
+
+mod linear;
+
+pub use linear::{LENGTH_TOLERANCE, LinearExact};
 
 /// A right-hand side `dx/dt = f(t, x)`.
 pub trait Rhs {
@@ -32,6 +40,14 @@ pub trait Rhs {
     fn stiff_rates(&mut self, t: f64, x: &[f64], rates: &mut [f64]) {
         let _ = (t, x);
         rates.fill(0.0);
+    }
+
+    /// The constant matrix `A` (row-major, `n × n`) when `f(t, x) = A x + f(t, 0)`: the
+    /// system is linear and time-invariant in the state, whatever its forcing `f(t, 0)`
+    /// does in time. For the exact integrator ([`LinearExact`]); the default, `None`,
+    /// declares nothing.
+    fn linear_part(&self) -> Option<&[f64]> {
+        None
     }
 }
 
@@ -59,6 +75,20 @@ pub enum OdeError {
     NonFinite {
         /// Time reached.
         t: f64,
+    },
+    /// The exact integrator was given a system that declares no constant `A`.
+    #[error(
+        "the exact integrator needs a linear time-invariant plant (dx/dt = A x + g(t)); this one is not"
+    )]
+    NotLinear,
+    /// A matrix exponential of the exact integrator is out of range.
+    #[error(
+        "the matrix exponential of A times the step (one-norm {norm:e}) is beyond the supported {max:e}: the step is too long for the plant's fastest mode",
+        max = crate::lti::MAX_EXPONENT_NORM
+    )]
+    Exponential {
+        /// One-norm of `A` times the step.
+        norm: f64,
     },
 }
 
@@ -690,6 +720,12 @@ pub enum Integrator {
         /// Largest step (s).
         max_step: f64,
     },
+    /// The exact step of a linear time-invariant plant ([`LinearExact`]), for plants
+    /// that declare their matrix.
+    LinearExact {
+        /// Steps per sample interval (at least 1).
+        substeps: u32,
+    },
 }
 
 impl Default for Integrator {
@@ -712,6 +748,8 @@ pub enum Solver {
     DormandPrince(DormandPrince),
     /// Adaptive exponential RK4.
     ExponentialRk4(ExponentialRk4),
+    /// The exact linear step.
+    LinearExact(LinearExact),
 }
 
 impl Solver {
@@ -732,16 +770,19 @@ impl Solver {
                 atol,
                 max_step,
             } => Solver::ExponentialRk4(ExponentialRk4::new(n, rtol, atol, max_step)),
+            Integrator::LinearExact { substeps } => {
+                Solver::LinearExact(LinearExact::new(n, substeps))
+            }
         }
     }
 
     /// `f(t, x)` as the last call's final stage evaluated it, when that stage was at
     /// exactly `t` and `x` is the state the call returned, for a caller whose right-hand
     /// side has not changed since (the angle loop's spans within one sample interval).
-    /// RK4 keeps no such stage.
+    /// RK4 and the exact linear step keep no such stage.
     pub fn derivative_at_end(&self, t: f64) -> Option<&[f64]> {
         match self {
-            Solver::Rk4 { .. } => None,
+            Solver::Rk4 { .. } | Solver::LinearExact(_) => None,
             Solver::DormandPrince(dp) => dp.derivative_at_end(t),
             Solver::ExponentialRk4(e) => e.derivative_at_end(t),
         }
@@ -766,6 +807,7 @@ impl Solver {
             }
             Solver::DormandPrince(dp) => dp.advance(f, t0, t1, x),
             Solver::ExponentialRk4(e) => e.advance(f, t0, t1, x),
+            Solver::LinearExact(e) => e.advance(f, t0, t1, x),
         }
     }
 
@@ -794,6 +836,8 @@ impl Solver {
             }
             Solver::DormandPrince(dp) => dp.advance_with_derivative(f, t0, t1, x, dx0),
             Solver::ExponentialRk4(e) => e.advance_with_derivative(f, t0, t1, x, dx0),
+            // The step evaluates the forcing at its nodes, not the derivative at its start.
+            Solver::LinearExact(e) => e.advance(f, t0, t1, x),
         }
     }
 }

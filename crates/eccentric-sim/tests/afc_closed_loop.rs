@@ -253,20 +253,21 @@ fn fig14_control_on_the_first_mass() {
     assert!(header.contains(&"u_bar"));
 }
 
-/// The shipped AFC scenarios integrate the plant with adaptive Dormand–Prince at
-/// rtol 1e-13, atol 1e-16 (issue 9): over Fig. 11's first 5 s, the augmented-error
-/// loop's output, command and θ at every sample are closer to a fine reference (RK4,
-/// 100 substeps a millisecond: truncation error 10⁴ times below 10 substeps') than the
-/// RK4 with 10 substeps the scenarios had (y: 3.5e-14 against 1.3e-13), in about 60 %
-/// of its time. (The absolute tolerance matters: y tends to zero, and with atol 1e-14
-/// the error was 7.7e-13.)
+/// The shipped AFC scenarios integrate their LTI plant exactly (issue 9): the matrix
+/// exponential for the state, three-point Gauss–Legendre quadrature for the disturbance
+/// (`ode::LinearExact`, three evaluations a sample). Over Fig. 11's first 5 s, the
+/// augmented-error loop's output, command and θ at every sample are closer to two tight
+/// references than the Dormand–Prince at rtol 1e-13, atol 1e-16 that the scenarios had
+/// (and than the RK4 with 10 substeps before it): RK4 with 100 substeps a millisecond
+/// (truncation error 10⁴ times below 10 substeps') and Dormand–Prince at rtol 3e-14,
+/// atol 1e-17, two methods that share nothing with the exact step.
 #[test]
-fn the_shipped_integrator_is_as_accurate_as_the_rk4_it_replaced() {
+fn the_shipped_integrator_is_more_accurate_than_the_dormand_prince_it_replaced() {
     let mut s = scenario("afc-fig11");
-    assert!(matches!(
+    assert_eq!(
         s.simulation.integrator,
-        Integrator::DormandPrince { rtol, atol, .. } if rtol == 1e-13 && atol == 1e-16
-    ));
+        Integrator::LinearExact { substeps: 1 }
+    );
     s.simulation.duration = 5.0;
     let c = s
         .controllers
@@ -281,10 +282,19 @@ fn the_shipped_integrator_is_as_accurate_as_the_rk4_it_replaced() {
         assert!(r.stop.is_none());
         r
     };
+    let dopri5 = |rtol: f64, atol: f64| Integrator::DormandPrince {
+        rtol,
+        atol,
+        max_step: 1e-3,
+    };
     let shipped = run(s.simulation.integrator);
+    let replaced = run(dopri5(1e-13, 1e-16));
     let rk4 = run(Integrator::Rk4 { substeps: 10 });
-    let reference = run(Integrator::Rk4 { substeps: 100 });
-    let worst = |r: &Simulated, column: &str| -> f64 {
+    let references = [
+        run(Integrator::Rk4 { substeps: 100 }),
+        run(dopri5(3e-14, 1e-17)),
+    ];
+    let worst = |r: &Simulated, reference: &Simulated, column: &str| -> f64 {
         let (a, b) = (
             r.trace.column(column).unwrap(),
             reference.trace.column(column).unwrap(),
@@ -295,10 +305,19 @@ fn the_shipped_integrator_is_as_accurate_as_the_rk4_it_replaced() {
             .map(|(x, y)| (x - y).abs())
             .fold(0.0, f64::max)
     };
-    for column in ["y", "u", "theta_c", "theta_s"] {
-        let (new, old) = (worst(&shipped, column), worst(&rk4, column));
-        eprintln!("{column}: dopri5 {new:.3e}, rk4 {old:.3e}");
-        assert!(new < old, "{column}: {new:e} against {old:e}");
-        assert!(new < 1e-13, "{column}: {new:e}");
+    for reference in &references {
+        for column in ["y", "u", "theta_c", "theta_s"] {
+            let new = worst(&shipped, reference, column);
+            let (old, older) = (
+                worst(&replaced, reference, column),
+                worst(&rk4, reference, column),
+            );
+            eprintln!("{column}: exact {new:.3e}, dopri5 {old:.3e}, rk4 {older:.3e}");
+            assert!(
+                new < old && old < older,
+                "{column}: {new:e}, {old:e}, {older:e}"
+            );
+            assert!(new < 1e-13, "{column}: {new:e}");
+        }
     }
 }

@@ -150,6 +150,12 @@ impl Plant for LtiPlant {
         }
     }
 
+    /// `A`: the disturbance is read at position 0 (an LTI plant has no shaft), so it is a
+    /// function of time alone.
+    fn linear_part(&self) -> Option<&[f64]> {
+        Some(&self.a)
+    }
+
     /// The signals with no command applied; the simulator uses
     /// [`Plant::signals_held`].
     fn signals(&self, t: f64, x: &[f64]) -> PlantSignals {

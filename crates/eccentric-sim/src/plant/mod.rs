@@ -63,6 +63,13 @@ pub trait Plant: Send + Sync {
         let _ = (t, x);
         rates.fill(0.0);
     }
+    /// The constant matrix `A` (row-major, `n × n`) of a plant whose derivatives are
+    /// `A x` plus terms of `t` and `u` alone, for the exact integrator
+    /// ([`crate::ode::LinearExact`]). The default, `None`, declares the plant nonlinear
+    /// (or its disturbance dependent on the state, as a position-periodic one is).
+    fn linear_part(&self) -> Option<&[f64]> {
+        None
+    }
     /// The shaft angle and speed at `(t, x)`, `(position, velocity)` of
     /// [`Plant::signals`]: all the angle-triggered loop needs at every integration step,
     /// so a plant whose other signals cost more (a disturbance to evaluate) can give

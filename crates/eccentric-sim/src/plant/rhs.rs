@@ -3,7 +3,7 @@
 use super::Plant;
 use crate::ode::Rhs;
 
-/// `dx/dt = f(t, x, u)` with `u` held, and the plant's stiff rates.
+/// `dx/dt = f(t, x, u)` with `u` held, and the plant's stiff rates and linear part.
 pub(crate) struct Held<'p> {
     /// The plant.
     pub plant: &'p dyn Plant,
@@ -18,5 +18,9 @@ impl Rhs for Held<'_> {
 
     fn stiff_rates(&mut self, t: f64, x: &[f64], rates: &mut [f64]) {
         self.plant.stiff_rates(t, x, rates);
+    }
+
+    fn linear_part(&self) -> Option<&[f64]> {
+        self.plant.linear_part()
     }
 }

@@ -243,6 +243,16 @@ pub(super) fn scenario(doc: &Document<'_>, origin: &Path) -> Result<Scenario, Sc
     };
     let (disturbance, machine) = disturbance::disturbance(doc, &ck, origin)?;
     let plant = machine.apply(doc, plant::plant(&ck, disturbance, &reference)?)?;
+    if matches!(
+        simulation.integrator,
+        crate::ode::Integrator::LinearExact { .. }
+    ) && plant.plant().linear_part().is_none()
+    {
+        return Err(doc.error(
+            &FieldPath::root("simulation").key("integrator"),
+            "`exact` integrates a linear time-invariant plant (`type = \"two_mass\"` or `\"transfer_function\"`); this plant is not one: use \"rk4\", \"dopri5\" or \"etdrk4\"",
+        ));
+    }
     let sensor = sensor::sensor(&ck)?;
     let controllers = controller::controllers(&ck, &simulation, &plant, &sensor, origin)?;
     trace_budget(doc, &simulation, &plant, &controllers)?;

@@ -441,3 +441,47 @@ fn every_shipped_compensator_type_takes_a_plausibility_table() {
         );
     }
 }
+
+/// `integrator = "exact"` is refused for a plant that is not LTI (the design example's
+/// rigid rotor, whose disturbance depends on the angle), takes `substeps` and no
+/// tolerances, and is accepted on the AFC paper's two-mass plant.
+#[test]
+fn the_exact_integrator_is_for_lti_plants_only() {
+    let rigid = variant(
+        "sample_time = 0.001      # s, compensator period",
+        "sample_time = 0.001\nintegrator = \"exact\"",
+    );
+    refused(
+        &rigid,
+        "simulation.integrator",
+        line_of(&rigid, "integrator"),
+        "linear time-invariant",
+    );
+    let lti = |simulation: &str| {
+        format!(
+            "name = \"x\"\n[simulation]\nduration = 1.0\nsample_time = 0.001\n{simulation}\n\
+             [plant]\ntype = \"two_mass\"\nm1 = 1.0\nm2 = 1.0\nk1 = 100.0\nk2 = 100.0\n\
+             c1 = 1.0\nc2 = 1.0\ncontrol = \"mass2\"\noutput = \"acceleration\"\n\
+             [disturbance]\ndomain = \"time\"\nharmonics = [{{ amplitude = 1.0, phase = 0.0 }}]\n\
+             [disturbance.frequency]\ntype = \"constant\"\nvalue = 10.0\n\
+             [[controller]]\nname = \"open_loop\"\ntype = \"open_loop\"\n"
+        )
+    };
+    let tolerances = lti("integrator = \"exact\"\nrtol = 1e-9");
+    refused(
+        &tolerances,
+        "simulation.rtol",
+        line_of(&tolerances, "rtol"),
+        "only applies",
+    );
+    let s = parse(&lti("integrator = \"exact\"")).unwrap();
+    assert_eq!(
+        s.simulation.integrator,
+        crate::ode::Integrator::LinearExact { substeps: 1 }
+    );
+    let s = parse(&lti("integrator = \"exact\"\nsubsteps = 4")).unwrap();
+    assert_eq!(
+        s.simulation.integrator,
+        crate::ode::Integrator::LinearExact { substeps: 4 }
+    );
+}

@@ -154,6 +154,11 @@ pub(super) fn run<R: Record>(
         adaptive @ (Integrator::DormandPrince { .. } | Integrator::ExponentialRk4 { .. }) => {
             (adaptive, 10)
         }
+        // No rotor declares a linear part (its disturbance depends on the angle): the
+        // first span stops the run with the integrator's reason.
+        Integrator::LinearExact { substeps } => {
+            (Integrator::LinearExact { substeps: 1 }, substeps.max(1))
+        }
     };
     let mut solver = Solver::new(integrator, n);
     // Only RK4 is stateless between calls: Dormand–Prince carries its step size, so for

@@ -28,6 +28,7 @@ enum IntegratorName {
     Rk4,
     Dopri5,
     Etdrk4,
+    Exact,
 }
 
 /// The most integration steps a run may take (RK4: samples × substeps; Dormand–Prince:
@@ -65,7 +66,7 @@ pub(super) fn simulation(
         ));
     }
     let integrator = match raw.integrator {
-        IntegratorName::Rk4 => {
+        name @ (IntegratorName::Rk4 | IntegratorName::Exact) => {
             for (k, v) in [
                 ("rtol", raw.rtol),
                 ("atol", raw.atol),
@@ -78,7 +79,11 @@ pub(super) fn simulation(
                     ));
                 }
             }
-            let substeps = raw.substeps.unwrap_or(10);
+            // RK4's accuracy is set by its step; the exact step's only by the forcing's
+            // rate times the step (see `ode::LinearExact`), so one a sample by default.
+            let substeps = raw
+                .substeps
+                .unwrap_or(if name == IntegratorName::Rk4 { 10 } else { 1 });
             if substeps == 0 || substeps > 100_000 {
                 return Err(doc.error(&p.key("substeps"), "must be between 1 and 100000"));
             }
@@ -91,11 +96,18 @@ pub(super) fn simulation(
                     ),
                 ));
             }
-            Integrator::Rk4 { substeps }
+            if name == IntegratorName::Rk4 {
+                Integrator::Rk4 { substeps }
+            } else {
+                Integrator::LinearExact { substeps }
+            }
         }
         name @ (IntegratorName::Dopri5 | IntegratorName::Etdrk4) => {
             if raw.substeps.is_some() {
-                return Err(doc.error(&p.key("substeps"), "only applies to `integrator = \"rk4\"`"));
+                return Err(doc.error(
+                    &p.key("substeps"),
+                    "only applies to `integrator = \"rk4\"` or `\"exact\"`",
+                ));
             }
             let rtol = ck.positive(&p.key("rtol"), raw.rtol.unwrap_or(1e-8))?;
             if rtol < MIN_RTOL {
