@@ -243,15 +243,30 @@ pub(super) fn scenario(doc: &Document<'_>, origin: &Path) -> Result<Scenario, Sc
     };
     let (disturbance, machine) = disturbance::disturbance(doc, &ck, origin)?;
     let plant = machine.apply(doc, plant::plant(&ck, disturbance, &reference)?)?;
-    if matches!(
-        simulation.integrator,
-        crate::ode::Integrator::LinearExact { .. }
-    ) && plant.plant().linear_part().is_none()
-    {
-        return Err(doc.error(
-            &FieldPath::root("simulation").key("integrator"),
-            "`exact` integrates a linear time-invariant plant (`type = \"two_mass\"` or `\"transfer_function\"`); this plant is not one: use \"rk4\", \"dopri5\" or \"etdrk4\"",
-        ));
+    if let crate::ode::Integrator::LinearExact { substeps } = simulation.integrator {
+        let at = FieldPath::root("simulation").key("integrator");
+        let Some(a) = plant.plant().linear_part() else {
+            return Err(doc.error(
+                &at,
+                "`exact` integrates a linear time-invariant plant (`type = \"two_mass\"` or `\"transfer_function\"`); this plant is not one: use \"rk4\", \"dopri5\" or \"etdrk4\"",
+            ));
+        };
+        // The one-norm of A L, the largest exponential the step computes.
+        let n = plant.plant().order();
+        let step = simulation.sample_time / f64::from(substeps.max(1));
+        let norm = (0..n)
+            .map(|j| (0..n).map(|i| a[i * n + j].abs()).sum::<f64>())
+            .fold(0.0, f64::max)
+            * step;
+        if norm > crate::lti::MAX_EXPONENT_NORM {
+            return Err(doc.error(
+                &at,
+                format!(
+                    "the step's matrix exponential, of A times sample_time/substeps (one-norm {norm:e}), is beyond the supported {:e}: more substeps, or another integrator",
+                    crate::lti::MAX_EXPONENT_NORM
+                ),
+            ));
+        }
     }
     let sensor = sensor::sensor(&ck)?;
     let controllers = controller::controllers(&ck, &simulation, &plant, &sensor, origin)?;

@@ -485,3 +485,20 @@ fn the_exact_integrator_is_for_lti_plants_only() {
         crate::ode::Integrator::LinearExact { substeps: 4 }
     );
 }
+
+/// An exact step whose matrix exponential is out of range is refused at `integrator`
+/// before anything runs, not stopped at t = 0.
+#[test]
+fn an_exact_step_too_long_for_the_plant_is_refused() {
+    let text = "name = \"x\"\n[simulation]\nduration = 1.0\nsample_time = 0.5\nintegrator = \"exact\"\n\
+                [plant]\ntype = \"transfer_function\"\nnum = [1.0]\nden = [1.0, 1e30]\n\
+                [disturbance]\ndomain = \"time\"\nharmonics = [{ amplitude = 1.0, phase = 0.0 }]\n\
+                [disturbance.frequency]\ntype = \"constant\"\nvalue = 10.0\n\
+                [[controller]]\nname = \"open_loop\"\ntype = \"open_loop\"\n";
+    refused(
+        text,
+        "simulation.integrator",
+        line_of(text, "integrator"),
+        "beyond the supported",
+    );
+}
