@@ -457,16 +457,9 @@ fn the_exact_integrator_is_for_lti_plants_only() {
         line_of(&rigid, "integrator"),
         "linear time-invariant",
     );
-    let lti = |simulation: &str| {
-        format!(
-            "name = \"x\"\n[simulation]\nduration = 1.0\nsample_time = 0.001\n{simulation}\n\
-             [plant]\ntype = \"two_mass\"\nm1 = 1.0\nm2 = 1.0\nk1 = 100.0\nk2 = 100.0\n\
-             c1 = 1.0\nc2 = 1.0\ncontrol = \"mass2\"\noutput = \"acceleration\"\n\
-             [disturbance]\ndomain = \"time\"\nharmonics = [{{ amplitude = 1.0, phase = 0.0 }}]\n\
-             [disturbance.frequency]\ntype = \"constant\"\nvalue = 10.0\n\
-             [[controller]]\nname = \"open_loop\"\ntype = \"open_loop\"\n"
-        )
-    };
+    let two_mass = "type = \"two_mass\"\nm1 = 1.0\nm2 = 1.0\nk1 = 100.0\nk2 = 100.0\n\
+                    c1 = 1.0\nc2 = 1.0\ncontrol = \"mass2\"\noutput = \"acceleration\"";
+    let lti = |simulation: &str| lti_text(&format!("sample_time = 0.001\n{simulation}"), two_mass);
     let tolerances = lti("integrator = \"exact\"\nrtol = 1e-9");
     refused(
         &tolerances,
@@ -490,15 +483,26 @@ fn the_exact_integrator_is_for_lti_plants_only() {
 /// before anything runs, not stopped at t = 0.
 #[test]
 fn an_exact_step_too_long_for_the_plant_is_refused() {
-    let text = "name = \"x\"\n[simulation]\nduration = 1.0\nsample_time = 0.5\nintegrator = \"exact\"\n\
-                [plant]\ntype = \"transfer_function\"\nnum = [1.0]\nden = [1.0, 1e30]\n\
-                [disturbance]\ndomain = \"time\"\nharmonics = [{ amplitude = 1.0, phase = 0.0 }]\n\
-                [disturbance.frequency]\ntype = \"constant\"\nvalue = 10.0\n\
-                [[controller]]\nname = \"open_loop\"\ntype = \"open_loop\"\n";
+    let text = &lti_text(
+        "sample_time = 0.5\nintegrator = \"exact\"",
+        "type = \"transfer_function\"\nnum = [1.0]\nden = [1.0, 1e30]",
+    );
     refused(
         text,
         "simulation.integrator",
         line_of(text, "integrator"),
         "beyond the supported",
     );
+}
+
+/// A one-second scenario of an LTI plant (`plant`: the `[plant]` table's lines) under a
+/// time-domain disturbance, open loop; `simulation`: the `[simulation]` lines after
+/// `duration`.
+fn lti_text(simulation: &str, plant: &str) -> String {
+    format!(
+        "name = \"x\"\n[simulation]\nduration = 1.0\n{simulation}\n[plant]\n{plant}\n\
+         [disturbance]\ndomain = \"time\"\nharmonics = [{{ amplitude = 1.0, phase = 0.0 }}]\n\
+         [disturbance.frequency]\ntype = \"constant\"\nvalue = 10.0\n\
+         [[controller]]\nname = \"open_loop\"\ntype = \"open_loop\"\n"
+    )
 }
