@@ -18,14 +18,17 @@
 //!
 //! where `Ω` bounds the rates of the integrand (the forcing's frequency plus `A`'s
 //! spectral radius), and the method is of order 6 globally (tested). For the AFC
-//! paper's Fig. 11 (`Ω ≈ 50 rad/s`, `L = 1 ms`) that is about 10⁻¹⁸ of the step's
-//! increment, far below rounding, for the held command (a constant forcing, whose `Ω` is
-//! `A`'s alone) as for the disturbance. Where `Ω L` is not small, substeps divide `L`.
+//! paper's Fig. 11 (`L = 1 ms`; `Ω` at most 50 rad/s, the disturbance's top 33 rad/s
+//! plus the plant's 16.2) that is at most 8·10⁻¹⁵ of the step's increment `L |g|`
+//! (6·10⁻¹⁶ with the disturbance's 33 rad/s alone), the level of the step's rounding;
+//! for the held command, a constant forcing whose `Ω` is `A`'s alone, 9·10⁻¹⁸. Where `Ω L`
+//! is not small, substeps divide `L`.
 //!
 //! The forcing is read from the right-hand side itself, `g(t) = f(t, 0)`, so any
 //! [`Rhs`] that declares its constant `A` ([`Rhs::linear_part`]) can be integrated:
 //! three evaluations a step (a sine and a cosine each for a sinusoidal disturbance)
-//! against Dormand–Prince's six or more, and no step-size control at all.
+//! against Dormand–Prince's seven or more (it restarts at every sample, where the held
+//! command changes), and no step-size control at all.
 //!
 //! The matrices belong to one step length. A span that differs from it by less than
 //! [`LENGTH_TOLERANCE`] (relative) reuses them: the sample instants `k h` rounded to
