@@ -157,6 +157,27 @@ impl Rk4 {
     }
 }
 
+/// The standard step-size controller's factor `clamp(0.9 · err^(−p), 0.2, 5)` for an
+/// error norm `err ≥ 0` (finite), `p = 1/(q + 1)` for an embedded estimate of order `q`.
+///
+/// The power is skipped where the clamp's upper bound decides the factor: `0.9 err^(−p)`
+/// exceeds 5 for every `err < (0.9/5)^(1/p)` (1.9·10⁻⁴ for `p = 1/5`, 1.05·10⁻³ for
+/// `p = 1/4`), so below `saturated_below`, about half that, the factor is 5 exactly and
+/// no bit changes (tested). A sample-bounded step (one step a millisecond at rtol 1e-12)
+/// often has such an error, and `pow` was 3 % of `eccentric reproduce`.
+fn controller_factor(err: f64, p: f64, saturated_below: f64) -> f64 {
+    if err < saturated_below {
+        5.0
+    } else {
+        (0.9 * err.powf(-p)).clamp(0.2, 5.0)
+    }
+}
+
+/// [`controller_factor`]'s shortcut for Dormand–Prince (`p = 1/5`).
+const DOPRI_SATURATED_BELOW: f64 = 1e-4;
+/// [`controller_factor`]'s shortcut for ETDRK4's third-order estimate (`p = 1/4`).
+const ETDRK4_SATURATED_BELOW: f64 = 5e-4;
+
 /// `out = x + a · k`.
 fn axpy(out: &mut [f64], x: &[f64], a: f64, k: &[f64]) {
     for ((o, xi), ki) in out.iter_mut().zip(x).zip(k) {
@@ -354,11 +375,7 @@ impl DormandPrince {
                 self.fsal_valid = true;
                 continue;
             }
-            let factor = if err == 0.0 {
-                5.0
-            } else {
-                (0.9 * err.powf(-0.2)).clamp(0.2, 5.0)
-            };
+            let factor = controller_factor(err, 0.2, DOPRI_SATURATED_BELOW);
             if err <= 1.0 {
                 self.fsal_time = t + C[6] * h;
                 t = if last { t1 } else { t + h };
@@ -584,11 +601,7 @@ impl ExponentialRk4 {
                 self.rejected += 1;
                 continue;
             }
-            let factor = if err == 0.0 {
-                5.0
-            } else {
-                (0.9 * err.powf(-0.25)).clamp(0.2, 5.0)
-            };
+            let factor = controller_factor(err, 0.25, ETDRK4_SATURATED_BELOW);
             if err <= 1.0 {
                 // `stages` evaluated `fnext` at `t + h`.
                 self.f0_time = t + h;
@@ -860,6 +873,28 @@ mod tests {
         let mut x = [1.0, 0.0];
         Rk4::new(2).advance(&mut f, 0.0, 2.0, &mut x, steps);
         ((x[0] - (2.0 * w).cos()).powi(2) + (x[1] + w * (2.0 * w).sin()).powi(2)).sqrt()
+    }
+
+    /// The controller's shortcut is the formula bit for bit, on either side of the
+    /// thresholds and at zero (where the formula's `0^(−p) = ∞` clamps to 5 as well).
+    #[test]
+    fn the_controller_factor_is_the_formula() {
+        for (p, below) in [(0.2, DOPRI_SATURATED_BELOW), (0.25, ETDRK4_SATURATED_BELOW)] {
+            let formula = |err: f64| (0.9 * err.powf(-p)).clamp(0.2, 5.0);
+            let mut err = 1e-300;
+            while err < 1e6 {
+                assert_eq!(
+                    controller_factor(err, p, below).to_bits(),
+                    formula(err).to_bits(),
+                    "p = {p}, err = {err:e}"
+                );
+                err *= 1.01;
+            }
+            assert_eq!(controller_factor(0.0, p, below), 5.0);
+            assert_eq!(formula(0.0), 5.0);
+            // The threshold sits well inside the saturated range.
+            assert!(0.9 * (1.5 * below).powf(-p) > 5.0);
+        }
     }
 
     #[test]
