@@ -73,6 +73,7 @@ pub use discrete::DiscreteStateSpace;
 pub use eig::eigenvalues;
 pub use poly::Polynomial;
 pub use ss::{MAX_EXPONENT_NORM, StateSpace};
+pub(crate) use ss::{expm, one_norm};
 pub use stability::{MARGINAL_TOLERANCE, Stability};
 pub use tf::TransferFunction;
 

@@ -277,12 +277,17 @@ impl StateSpace {
 /// rather than run into overflowing norm estimates (an unbounded squaring count).
 pub const MAX_EXPONENT_NORM: f64 = 1e25;
 
+/// The largest column sum of `|M|`, the norm [`MAX_EXPONENT_NORM`] bounds.
+pub(crate) fn one_norm(m: &DMatrix<f64>) -> f64 {
+    (0..m.ncols())
+        .map(|j| m.column(j).iter().map(|v| v.abs()).sum::<f64>())
+        .fold(0.0, f64::max)
+}
+
 /// `e^M` (nalgebra's Padé scaling and squaring), with the norm checked beforehand and
 /// the result checked finite.
-fn expm(m: &DMatrix<f64>) -> Result<DMatrix<f64>, LtiError> {
-    let norm = (0..m.ncols())
-        .map(|j| m.column(j).iter().map(|v| v.abs()).sum::<f64>())
-        .fold(0.0, f64::max);
+pub(crate) fn expm(m: &DMatrix<f64>) -> Result<DMatrix<f64>, LtiError> {
+    let norm = one_norm(m);
     if norm.is_nan() || norm > MAX_EXPONENT_NORM {
         return Err(LtiError::OutOfRange(format!(
             "the matrix exponential of a matrix with one-norm {norm:e} (A and B times the sample time) exceeds the supported {MAX_EXPONENT_NORM:e}"

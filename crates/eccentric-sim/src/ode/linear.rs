@@ -122,17 +122,12 @@ impl LinearExact {
         }
         let length = self.length;
         for j in 0..m {
-            let t = if j == 0 {
-                t0
-            } else {
-                t0 + f64::from(j) * length
-            };
+            let t = t0 + f64::from(j) * length;
             // x ← e^{AL} x + Σ L wᵢ e^{A(1−cᵢ)L} g(t + cᵢ L).
             mat_vec(&self.flow, x, &mut self.next);
             for (c, node) in NODES.iter().zip(&self.nodes) {
                 f.eval(t + c * length, &self.zero, &mut self.forcing);
-                for (i, out) in self.next.iter_mut().enumerate() {
-                    let row = &node[i * n..(i + 1) * n];
+                for (out, row) in self.next.iter_mut().zip(node.chunks_exact(n.max(1))) {
                     *out += dot(row, &self.forcing);
                 }
             }
@@ -150,23 +145,12 @@ impl LinearExact {
     fn prepare(&mut self, a: &[f64], length: f64) -> Result<(), OdeError> {
         let n = self.n;
         let a_matrix = DMatrix::from_row_slice(n, n, a);
-        let exp = |tau: f64| -> Result<DMatrix<f64>, OdeError> {
+        // The holds' exponential, with its bound on the norm and its finite check.
+        let exp = |tau: f64| {
             let m = &a_matrix * tau;
-            let norm = (0..n)
-                .map(|j| m.column(j).iter().map(|v| v.abs()).sum::<f64>())
-                .fold(0.0, f64::max);
-            // The same bound as the holds' exponentials: beyond it nalgebra's scaling
-            // and squaring would overflow its norm estimates.
-            let in_range = norm <= crate::lti::MAX_EXPONENT_NORM;
-            if !in_range || !tau.is_finite() {
-                return Err(OdeError::Exponential { norm });
-            }
-            let e = m.exp();
-            if e.iter().all(|v| v.is_finite()) {
-                Ok(e)
-            } else {
-                Err(OdeError::Exponential { norm })
-            }
+            crate::lti::expm(&m).map_err(|_| OdeError::Exponential {
+                norm: crate::lti::one_norm(&m),
+            })
         };
         let row_major = |m: &DMatrix<f64>, scale: f64, out: &mut [f64]| {
             for i in 0..n {
@@ -191,10 +175,11 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(a, b)| a * b).sum()
 }
 
+/// `out = M x`, `M` row-major; a static system (no state) has nothing to compute, and
+/// `chunks_exact` refuses a length of 0.
 fn mat_vec(m: &[f64], x: &[f64], out: &mut [f64]) {
-    let n = x.len();
-    for (i, o) in out.iter_mut().enumerate() {
-        *o = dot(&m[i * n..(i + 1) * n], x);
+    for (o, row) in out.iter_mut().zip(m.chunks_exact(x.len().max(1))) {
+        *o = dot(row, x);
     }
 }
 
@@ -307,6 +292,23 @@ mod tests {
         // A span of another length computes its own.
         s.advance(&mut f, 10.0, 10.5, &mut x).unwrap();
         assert_eq!(s.counts(), (3003, 2));
+    }
+
+    /// A static system (a transfer function of order 0: no state) steps without a
+    /// panic, its empty matrices and all.
+    #[test]
+    fn a_system_without_states_steps() {
+        struct Static;
+        impl Rhs for Static {
+            fn eval(&mut self, _t: f64, _x: &[f64], _dx: &mut [f64]) {}
+            fn linear_part(&self) -> Option<&[f64]> {
+                Some(&[])
+            }
+        }
+        let mut x: [f64; 0] = [];
+        let mut s = LinearExact::new(0, 2);
+        s.advance(&mut Static, 0.0, 0.01, &mut x).unwrap();
+        assert_eq!(s.counts(), (6, 1));
     }
 
     /// A right-hand side that declares no `A` is refused, not integrated wrongly.

@@ -254,10 +254,7 @@ pub(super) fn scenario(doc: &Document<'_>, origin: &Path) -> Result<Scenario, Sc
         // The one-norm of A L, the largest exponential the step computes.
         let n = plant.plant().order();
         let step = simulation.sample_time / f64::from(substeps.max(1));
-        let norm = (0..n)
-            .map(|j| (0..n).map(|i| a[i * n + j].abs()).sum::<f64>())
-            .fold(0.0, f64::max)
-            * step;
+        let norm = crate::lti::one_norm(&nalgebra::DMatrix::from_row_slice(n, n, a)) * step;
         if norm > crate::lti::MAX_EXPONENT_NORM {
             return Err(doc.error(
                 &at,
