@@ -79,7 +79,13 @@ fn pi<T: Float>() -> f64 {
 }
 
 fn afc<T: Float, const N_: usize>(ltv: bool) -> f64 {
-    let config = common::afc_config::<T, N_>();
+    afc_padded::<T, N_>(N_, ltv)
+}
+
+/// The AFC with its filters of order `order` padded to `N_` states, as the laboratory
+/// runs a plant estimate of low order in its filters of order `AFC_MAX_ORDER`.
+fn afc_padded<T: Float, const N_: usize>(order: usize, ltv: bool) -> f64 {
+    let config = common::afc_config_padded::<T, N_>(order);
     let inputs = common::afc_inputs::<T>();
     let input = |k: usize| {
         let (y, a, w) = inputs[k % inputs.len()];
@@ -182,6 +188,7 @@ const ENTRIES: &[Entry] = &[
     ("afc_f64_order8", || afc::<f64, 8>(false)),
     ("afc_f64_order9", || afc::<f64, 9>(false)),
     ("afc_f64_order10", || afc::<f64, 10>(false)),
+    ("afc_f64_order5_in_10", || afc_padded::<f64, 10>(5, false)),
     ("afc_f32_order5", || afc::<f32, 5>(false)),
     ("afc_ltv_f32_order5", || afc::<f32, 5>(true)),
     ("afc_ltv_f64_order5", || afc::<f64, 5>(true)),

@@ -86,6 +86,8 @@ impl<T: Float, const N: usize> Default for StateSpaceParams<T, N> {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StateSpaceFilter<T, const N: usize> {
     params: StateSpaceParams<T, N>,
+    /// The states before the zero padding (see [`Self::active_order`]).
+    active: usize,
 }
 
 impl<T: Float, const N: usize> StateSpaceFilter<T, N> {
@@ -115,7 +117,8 @@ impl<T: Float, const N: usize> StateSpaceFilter<T, N> {
                 reason: "the filter is not stable: an eigenvalue of A is on or outside the unit circle",
             });
         }
-        Ok(Self { params })
+        let active = active_order(&params);
+        Ok(Self { params, active })
     }
 
     /// The matrices.
@@ -128,6 +131,19 @@ impl<T: Float, const N: usize> StateSpaceFilter<T, N> {
         N
     }
 
+    /// The order without the zero padding: the states `x_i`, `i ≥ active_order()`, all
+    /// have a zero row and column in `A` and zero entries in `B` and `C`, so they stay
+    /// zero and never reach the output. [`Self::output`] and [`Self::advance`] compute
+    /// only the first `active_order()` states (and hold the others at zero): a filter
+    /// padded from order 5 to 10 costs a quarter of the multiplications of the full
+    /// `A x` (the AFC of the paper's Fig. 11, its plant estimate of order 5 in the
+    /// laboratory's filters of order 10: 1.7 → 1.1 thousand instructions an update, see
+    /// docs/performance.md). The result is the full product's: the skipped terms are
+    /// products with exact zeros.
+    pub const fn active_order(&self) -> usize {
+        self.active
+    }
+
     /// Whether `D = 0`: the output at a sample does not depend on the input at that
     /// sample.
     pub fn is_strictly_proper(&self) -> bool {
@@ -136,22 +152,89 @@ impl<T: Float, const N: usize> StateSpaceFilter<T, N> {
 
     /// `y = C x + D u`.
     pub fn output(&self, x: &[T; N], u: T) -> T {
+        if self.active == N {
+            let mut y = self.params.d * u;
+            for (ci, xi) in self.params.c.iter().zip(x) {
+                y = y + *ci * *xi;
+            }
+            return y;
+        }
+        self.output_padded(x, u)
+    }
+
+    #[inline(never)]
+    fn output_padded(&self, x: &[T; N], u: T) -> T {
+        match self.active {
+            0 => self.output_block::<0>(x, u),
+            1 => self.output_block::<1>(x, u),
+            2 => self.output_block::<2>(x, u),
+            3 => self.output_block::<3>(x, u),
+            4 => self.output_block::<4>(x, u),
+            5 => self.output_block::<5>(x, u),
+            6 => self.output_block::<6>(x, u),
+            7 => self.output_block::<7>(x, u),
+            8 => self.output_block::<8>(x, u),
+            _ => self.output_block::<N>(x, u),
+        }
+    }
+
+    /// `x ← A x + B u`.
+    pub fn advance(&self, x: &mut [T; N], u: T) {
+        if self.active == N {
+            let old = *x;
+            for ((xi, row), bi) in x.iter_mut().zip(&self.params.a).zip(&self.params.b) {
+                let mut v = *bi * u;
+                for (aij, xj) in row.iter().zip(&old) {
+                    v = v + *aij * *xj;
+                }
+                *xi = v;
+            }
+            return;
+        }
+        self.advance_padded(x, u)
+    }
+
+    #[inline(never)]
+    fn advance_padded(&self, x: &mut [T; N], u: T) {
+        match self.active {
+            0 => self.advance_block::<0>(x, u),
+            1 => self.advance_block::<1>(x, u),
+            2 => self.advance_block::<2>(x, u),
+            3 => self.advance_block::<3>(x, u),
+            4 => self.advance_block::<4>(x, u),
+            5 => self.advance_block::<5>(x, u),
+            6 => self.advance_block::<6>(x, u),
+            7 => self.advance_block::<7>(x, u),
+            8 => self.advance_block::<8>(x, u),
+            _ => self.advance_block::<N>(x, u),
+        }
+    }
+
+    // The active block's size is a constant in each of these (the padded orders up to 8
+    // each have their own copy, the rest run the full loops, whose padded terms are exact
+    // zeros): loops of constant length, which the compiler unrolls, where a loop to the
+    // run-time order would cost a counter and a branch a term.
+    fn output_block<const M: usize>(&self, x: &[T; N], u: T) -> T {
         let mut y = self.params.d * u;
-        for (ci, xi) in self.params.c.iter().zip(x) {
+        for (ci, xi) in self.params.c.iter().zip(x).take(M) {
             y = y + *ci * *xi;
         }
         y
     }
 
-    /// `x ← A x + B u`.
-    pub fn advance(&self, x: &mut [T; N], u: T) {
+    fn advance_block<const M: usize>(&self, x: &mut [T; N], u: T) {
         let old = *x;
-        for ((xi, row), bi) in x.iter_mut().zip(&self.params.a).zip(&self.params.b) {
+        let rows = x.iter_mut().zip(&self.params.a).zip(&self.params.b);
+        for ((xi, row), bi) in rows.take(M) {
             let mut v = *bi * u;
-            for (aij, xj) in row.iter().zip(&old) {
+            for (aij, xj) in row.iter().zip(&old).take(M) {
                 v = v + *aij * *xj;
             }
             *xi = v;
+        }
+        // What the full product gives a padded state (for finite inputs).
+        for xi in x.iter_mut().skip(M) {
+            *xi = T::zero();
         }
     }
 
@@ -201,6 +284,19 @@ impl<T: Float, const N: usize> StateSpaceFilter<T, N> {
         }
         p.c.iter().zip(&v).map(|(c, x)| c.as_f64() * x).sum::<f64>() + p.d.as_f64()
     }
+}
+
+/// The number of leading states outside the zero padding: the smallest `k` such that
+/// every state `i ≥ k` has a zero row and column in `A` and zero `B` and `C` entries.
+fn active_order<T: Float, const N: usize>(p: &StateSpaceParams<T, N>) -> usize {
+    let zero = T::zero();
+    let padded = |i: usize| {
+        p.b[i] == zero
+            && p.c[i] == zero
+            && p.a[i].iter().all(|v| *v == zero)
+            && p.a.iter().all(|row| row[i] == zero)
+    };
+    (0..N).rev().find(|&i| !padded(i)).map_or(0, |i| i + 1)
 }
 
 /// A compensator whose command passes through a [`StateSpaceFilter`] before it reaches the
@@ -580,6 +676,91 @@ mod tests {
     fn prefiltered_command_is_the_filtered_inner_command() {
         assert!(prefiltered_gap::<f64>() < 1e-12);
         assert!(prefiltered_gap::<f32>() < 1e-4);
+    }
+
+    /// A dense stable filter of order `M` from the seed's entries, padded with zeros to `N`
+    /// states, and the same filter unpadded.
+    fn padded_pair<T: Float, const M: usize, const N: usize>(
+        entries: &[f64],
+    ) -> (StateSpaceFilter<T, M>, StateSpaceFilter<T, N>) {
+        let mut small = StateSpaceParams::<T, M>::default();
+        let mut big = StateSpaceParams::<T, N>::default();
+        let mut e = entries.iter().cycle();
+        let mut next = |scale: f64| T::of(scale * e.next().copied().unwrap_or(0.5));
+        // Entries of A below 0.9 / M in magnitude: ‖A‖∞ < 0.9, so the filter is stable.
+        for i in 0..M {
+            for j in 0..M {
+                small.a[i][j] = next(0.9 / M as f64);
+                big.a[i][j] = small.a[i][j];
+            }
+            small.b[i] = next(1.0);
+            small.c[i] = next(1.0);
+            big.b[i] = small.b[i];
+            big.c[i] = small.c[i];
+        }
+        small.d = next(1.0);
+        big.d = small.d;
+        (
+            StateSpaceFilter::new(small).unwrap(),
+            StateSpaceFilter::new(big).unwrap(),
+        )
+    }
+
+    /// The padded filter computes its active block only: its outputs are the unpadded
+    /// filter's bit for bit, and its padded states stay exactly zero.
+    fn padded_runs_as_unpadded<T: Float, const M: usize, const N: usize>(
+        entries: &[f64],
+        inputs: &[f64],
+    ) {
+        let (small, big) = padded_pair::<T, M, N>(entries);
+        assert_eq!(small.active_order(), M);
+        assert_eq!(big.active_order(), M);
+        assert_eq!(big.order(), N);
+        let (mut xs, mut xb) = ([T::zero(); M], [T::zero(); N]);
+        for (k, &u) in inputs.iter().enumerate() {
+            let u = T::of(u);
+            let (ys, yb) = (small.step(&mut xs, u), big.step(&mut xb, u));
+            assert_eq!(ys.as_f64().to_bits(), yb.as_f64().to_bits(), "sample {k}");
+            assert_eq!(xs[..], xb[..M], "sample {k}");
+            assert!(xb[M..].iter().all(|x| *x == T::zero()), "sample {k}");
+        }
+    }
+
+    #[test]
+    fn active_order_is_the_order_before_the_zero_padding() {
+        let mut p = StateSpaceParams::<f64, 4>::default();
+        assert_eq!(StateSpaceFilter::new(p).unwrap().active_order(), 0);
+        p.a[0][0] = 0.5;
+        assert_eq!(StateSpaceFilter::new(p).unwrap().active_order(), 1);
+        // A zero state before a non-zero one is not padding: only the tail is skipped.
+        p.c[2] = 1.0;
+        assert_eq!(StateSpaceFilter::new(p).unwrap().active_order(), 3);
+        // A state read by an earlier one (a column entry) is active.
+        let mut p = StateSpaceParams::<f64, 4>::default();
+        p.a[0][3] = 0.1;
+        assert_eq!(StateSpaceFilter::new(p).unwrap().active_order(), 4);
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig {
+            cases: 64,
+            rng_seed: proptest::test_runner::RngSeed::Fixed(0x5eed_f11e),
+            ..ProptestConfig::default()
+        })]
+
+        #[test]
+        fn a_padded_filter_runs_as_the_unpadded_one(
+            entries in proptest::collection::vec(-1.0f64..1.0, 31),
+            inputs in proptest::collection::vec(-10.0f64..10.0, 40),
+        ) {
+            padded_runs_as_unpadded::<f64, 1, 10>(&entries, &inputs);
+            padded_runs_as_unpadded::<f64, 5, 10>(&entries, &inputs);
+            padded_runs_as_unpadded::<f64, 8, 10>(&entries, &inputs);
+            // Beyond the copies of constant size: the full loops, with exact zeros.
+            padded_runs_as_unpadded::<f64, 9, 10>(&entries, &inputs);
+            padded_runs_as_unpadded::<f32, 3, 10>(&entries, &inputs);
+            padded_runs_as_unpadded::<f32, 5, 6>(&entries, &inputs);
+        }
     }
 
     /// A compensator that does not protect itself: its command is its input's velocity.

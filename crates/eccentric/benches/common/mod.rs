@@ -108,8 +108,14 @@ pub fn aec_closed_loop<T: Float>(
 
 /// A stable order-N filter: a chain of lightly damped first-order sections.
 pub fn filter<T: Float, const N: usize>(d: f64) -> StateSpaceFilter<T, N> {
+    padded_filter(N, d)
+}
+
+/// The chain of [`filter`] of order `order`, padded with zeros to `N` states, as the
+/// laboratory pads a sampled plant estimate to its fixed order.
+pub fn padded_filter<T: Float, const N: usize>(order: usize, d: f64) -> StateSpaceFilter<T, N> {
     let mut p = StateSpaceParams::<T, N>::default();
-    for i in 0..N {
+    for i in 0..order {
         p.a[i][i] = T::of(0.999 - 0.001 * i as f64);
         if i > 0 {
             p.a[i][i - 1] = T::of(0.01);
@@ -122,9 +128,14 @@ pub fn filter<T: Float, const N: usize>(d: f64) -> StateSpaceFilter<T, N> {
 }
 
 pub fn afc_config<T: Float, const N: usize>() -> AfcConfig<T, N> {
+    afc_config_padded(N)
+}
+
+/// [`afc_config`] with filters of order `order` padded to `N` states.
+pub fn afc_config_padded<T: Float, const N: usize>(order: usize) -> AfcConfig<T, N> {
     AfcConfig::new(AfcParams {
-        plant_estimate: filter(0.0),
-        regressor_estimate: filter(0.002),
+        plant_estimate: padded_filter(order, 0.0),
+        regressor_estimate: padded_filter(order, 0.002),
         gain: T::of(100.0),
         sample_time: T::of(1e-3),
         algorithm: Algorithm::AugmentedError,
