@@ -63,6 +63,11 @@ impl TimeResponse {
     /// This response without its rows that hold a non-finite value (borrowed when there is
     /// none), and how many were left out.
     pub fn finite_rows(&self) -> (Cow<'_, TimeResponse>, usize) {
+        // The common case, every value finite, is decided column by column (contiguous,
+        // vectorised) rather than row by row across the columns.
+        if self.data.iter().all(|c| all_finite(c)) {
+            return (Cow::Borrowed(self), 0);
+        }
         let bad = (0..self.len()).filter(|&r| !self.row_is_finite(r)).count();
         if bad == 0 {
             return (Cow::Borrowed(self), 0);
@@ -138,21 +143,39 @@ impl TimeResponse {
         // by `zmij` (Schubfach): the text `ryu` wrote, but for a `+` in a positive
         // exponent (`1e+16`, as Python's `repr`), in half `ryu`'s time on this machine
         // (31.6 against 64.0 ns a number), which was most of the writing of a trace.
+        // The text goes out in blocks of about 64 KiB, not a row at a time through the
+        // writer's buffer.
+        const BLOCK: usize = 1 << 16;
         let mut buf = zmij::Buffer::new();
-        let mut line = Vec::with_capacity(32 * self.data.len());
+        let mut block = Vec::with_capacity(BLOCK + 32 * self.data.len());
         for r in 0..self.len() {
-            line.clear();
             for (k, c) in self.data.iter().enumerate() {
                 if k > 0 {
-                    line.push(b',');
+                    block.push(b',');
                 }
-                line.extend_from_slice(buf.format(c[r]).as_bytes());
+                block.extend_from_slice(buf.format(c[r]).as_bytes());
             }
-            line.push(b'\n');
-            out.write_all(&line)?;
+            block.push(b'\n');
+            if block.len() >= BLOCK {
+                out.write_all(&block)?;
+                block.clear();
+            }
         }
+        out.write_all(&block)?;
         out.flush()
     }
+}
+
+/// Whether every value is finite. A value is not when its exponent bits are all ones
+/// (an infinity or a NaN); the flags are or-ed over blocks without an early exit inside
+/// a block, which the compiler vectorises (an `all` of `is_finite` stops at each value).
+fn all_finite(values: &[f64]) -> bool {
+    const EXPONENT: u64 = 0x7ff0_0000_0000_0000;
+    values.chunks(256).all(|block| {
+        !block
+            .iter()
+            .fold(false, |bad, v| bad | (v.to_bits() & EXPONENT == EXPONENT))
+    })
 }
 
 /// Where the simulator puts the rows of a run: a [`TimeResponse`] keeps them all; the
@@ -265,6 +288,28 @@ mod tests {
         assert_eq!(r.len(), MAX_RESERVED_ROWS + 10);
         let small = TimeResponse::new(vec![ColumnSpec::new("t", "s", "time")], 100);
         assert_eq!(small.reserved_rows(), 100);
+    }
+
+    #[test]
+    fn all_finite_finds_every_non_finite_value() {
+        let mut v: Vec<f64> = (0..1000).map(|k| f64::from(k) * 1e300 - 3e302).collect();
+        assert!(all_finite(&v));
+        assert!(all_finite(&[]));
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY, -f64::NAN] {
+            for at in [0, 255, 256, 999] {
+                let keep = v[at];
+                v[at] = bad;
+                assert!(!all_finite(&v), "{bad} at {at}");
+                v[at] = keep;
+            }
+        }
+        assert!(all_finite(&[
+            f64::MAX,
+            f64::MIN,
+            f64::MIN_POSITIVE,
+            5e-324,
+            -0.0
+        ]));
     }
 
     #[test]
