@@ -49,6 +49,13 @@ pub trait Rhs {
     fn linear_part(&self) -> Option<&[f64]> {
         None
     }
+
+    /// The forcing `f(t, 0)` of a system with a [`Rhs::linear_part`], into `dx`; `zero` is
+    /// the zero state. The default evaluates `f` there; a system that knows its forcing
+    /// apart from `A x` can skip the product with the zero state.
+    fn forcing(&mut self, t: f64, zero: &[f64], dx: &mut [f64]) {
+        self.eval(t, zero, dx);
+    }
 }
 
 impl<F: FnMut(f64, &[f64], &mut [f64])> Rhs for F {

@@ -126,7 +126,7 @@ impl LinearExact {
             // x ← e^{AL} x + Σ L wᵢ e^{A(1−cᵢ)L} g(t + cᵢ L).
             mat_vec(&self.flow, x, &mut self.next);
             for (c, node) in NODES.iter().zip(&self.nodes) {
-                f.eval(t + c * length, &self.zero, &mut self.forcing);
+                f.forcing(t + c * length, &self.zero, &mut self.forcing);
                 for (out, row) in self.next.iter_mut().zip(node.chunks_exact(n.max(1))) {
                     *out += dot(row, &self.forcing);
                 }

@@ -156,6 +156,16 @@ impl Plant for LtiPlant {
         Some(&self.a)
     }
 
+    /// `B_u u + B_d d(t)`: the derivatives without the product `A · 0` (three of them a
+    /// sample in the exact step). The sum `A·0 + B_u u + B_d d` of [`Plant::derivatives`]
+    /// differs from it at most in the sign of an exact zero.
+    fn forcing(&self, t: f64, u: f64, _zero: &[f64], dx: &mut [f64]) {
+        let d = self.disturbance.value(t, 0.0);
+        for ((dxi, bu), bd) in dx.iter_mut().zip(&self.b_u).zip(&self.b_d) {
+            *dxi = bu * u + bd * d;
+        }
+    }
+
     /// The signals with no command applied; the simulator uses
     /// [`Plant::signals_held`].
     fn signals(&self, t: f64, x: &[f64]) -> PlantSignals {
@@ -382,6 +392,41 @@ mod tests {
     /// The open-loop plant in the sampled-data loop against the exact solution: a
     /// constant-frequency disturbance into P gives, after the transient, the sinusoid of
     /// amplitude |P(jω)| and phase ∠P(jω).
+    /// The forcing the exact step reads is the derivatives at the zero state, to the bit
+    /// (an exact zero aside, whose sign may differ), for both controls and a disturbance
+    /// with a swept frequency.
+    #[test]
+    fn the_forcing_is_the_derivatives_at_the_zero_state() {
+        for mass in [Mass::First, Mass::Second] {
+            let plant = TwoMassSpringDamper::paper(mass)
+                .plant(Disturbance::Time {
+                    profile: FrequencyProfile::Sinusoid {
+                        offset: 18.0,
+                        amplitude: -15.0,
+                        rate: 1.25,
+                        phase: 0.3,
+                    },
+                    series: HarmonicSeries::single(1.0, 1.0, -1.0),
+                })
+                .unwrap();
+            let n = plant.order();
+            let zero = vec![0.0; n];
+            let (mut full, mut forcing) = (vec![0.0; n], vec![0.0; n]);
+            for k in 0..200 {
+                let t = 0.0137 * f64::from(k);
+                let u = (0.7 * t).sin() * 3.0 - 1.0;
+                plant.derivatives(t, &zero, u, &mut full);
+                plant.forcing(t, u, &zero, &mut forcing);
+                for (a, b) in full.iter().zip(&forcing) {
+                    assert!(
+                        a == b && (a.to_bits() == b.to_bits() || *a == 0.0),
+                        "t = {t}"
+                    );
+                }
+            }
+        }
+    }
+
     #[test]
     fn steady_state_in_the_loop_is_the_frequency_response() {
         let omega = 10.0;

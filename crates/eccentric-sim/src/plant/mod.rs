@@ -70,6 +70,12 @@ pub trait Plant: Send + Sync {
     fn linear_part(&self) -> Option<&[f64]> {
         None
     }
+    /// The forcing `f(t, 0, u)` of a plant with a [`Plant::linear_part`] (its derivatives
+    /// are `A x` plus this), into `dx`; `zero` is the zero state. The default evaluates
+    /// [`Plant::derivatives`] there.
+    fn forcing(&self, t: f64, u: f64, zero: &[f64], dx: &mut [f64]) {
+        self.derivatives(t, zero, u, dx);
+    }
     /// The shaft angle and speed at `(t, x)`, `(position, velocity)` of
     /// [`Plant::signals`]: all the angle-triggered loop needs at every integration step,
     /// so a plant whose other signals cost more (a disturbance to evaluate) can give

@@ -23,4 +23,8 @@ impl Rhs for Held<'_> {
     fn linear_part(&self) -> Option<&[f64]> {
         self.plant.linear_part()
     }
+
+    fn forcing(&mut self, t: f64, zero: &[f64], dx: &mut [f64]) {
+        self.plant.forcing(t, self.u, zero, dx);
+    }
 }
