@@ -35,7 +35,8 @@
 //! continuous-time transfer function with a zero-order hold (through the matrix
 //! exponential) or the Tustin transform, and pads a filter of lower order with zeros: a
 //! padded state has a zero row and column in `A`, zero entries in `B` and `C`, never
-//! moves and changes nothing. A filter can also be written by hand.
+//! moves and changes nothing, and the filter computes only the states before the padding
+//! ([`StateSpaceFilter::active_order`]). A filter can also be written by hand.
 //!
 //! ## Validation
 //!
@@ -137,7 +138,7 @@ impl<T: Float, const N: usize> StateSpaceFilter<T, N> {
     /// only the first `active_order()` states (and hold the others at zero): a filter
     /// padded from order 5 to 10 costs a quarter of the multiplications of the full
     /// `A x` (the AFC of the paper's Fig. 11, its plant estimate of order 5 in the
-    /// laboratory's filters of order 10: 1.7 → 1.1 thousand instructions an update, see
+    /// laboratory's filters of order 10: 1.7 → 1.3 thousand instructions an update, see
     /// docs/performance.md). The result is the full product's: the skipped terms are
     /// products with exact zeros.
     pub const fn active_order(&self) -> usize {
