@@ -154,11 +154,7 @@ impl<T: Float, const N: usize> StateSpaceFilter<T, N> {
     /// `y = C x + D u`.
     pub fn output(&self, x: &[T; N], u: T) -> T {
         if self.active == N {
-            let mut y = self.params.d * u;
-            for (ci, xi) in self.params.c.iter().zip(x) {
-                y = y + *ci * *xi;
-            }
-            return y;
+            return self.output_full(x, u);
         }
         self.output_padded(x, u)
     }
@@ -175,22 +171,14 @@ impl<T: Float, const N: usize> StateSpaceFilter<T, N> {
             6 => self.output_block::<6>(x, u),
             7 => self.output_block::<7>(x, u),
             8 => self.output_block::<8>(x, u),
-            _ => self.output_block::<N>(x, u),
+            _ => self.output_full(x, u),
         }
     }
 
     /// `x ← A x + B u`.
     pub fn advance(&self, x: &mut [T; N], u: T) {
         if self.active == N {
-            let old = *x;
-            for ((xi, row), bi) in x.iter_mut().zip(&self.params.a).zip(&self.params.b) {
-                let mut v = *bi * u;
-                for (aij, xj) in row.iter().zip(&old) {
-                    v = v + *aij * *xj;
-                }
-                *xi = v;
-            }
-            return;
+            return self.advance_full(x, u);
         }
         self.advance_padded(x, u)
     }
@@ -207,14 +195,38 @@ impl<T: Float, const N: usize> StateSpaceFilter<T, N> {
             6 => self.advance_block::<6>(x, u),
             7 => self.advance_block::<7>(x, u),
             8 => self.advance_block::<8>(x, u),
-            _ => self.advance_block::<N>(x, u),
+            _ => self.advance_full(x, u),
+        }
+    }
+
+    // The full products, for an unpadded filter and for padded orders above 8 (whose
+    // padded terms are exact zeros). Written without the blocks' `take(N)`, which the
+    // compiler does not see through: `output_block::<N>` and `advance_block::<N>` in
+    // their place cost 1817 instructions an AFC update at order 10 against 1715.
+    #[inline]
+    fn output_full(&self, x: &[T; N], u: T) -> T {
+        let mut y = self.params.d * u;
+        for (ci, xi) in self.params.c.iter().zip(x) {
+            y = y + *ci * *xi;
+        }
+        y
+    }
+
+    #[inline]
+    fn advance_full(&self, x: &mut [T; N], u: T) {
+        let old = *x;
+        for ((xi, row), bi) in x.iter_mut().zip(&self.params.a).zip(&self.params.b) {
+            let mut v = *bi * u;
+            for (aij, xj) in row.iter().zip(&old) {
+                v = v + *aij * *xj;
+            }
+            *xi = v;
         }
     }
 
     // The active block's size is a constant in each of these (the padded orders up to 8
-    // each have their own copy, the rest run the full loops, whose padded terms are exact
-    // zeros): loops of constant length, which the compiler unrolls, where a loop to the
-    // run-time order would cost a counter and a branch a term.
+    // each have their own copy): loops of constant length, which the compiler unrolls,
+    // where a loop to the run-time order would cost a counter and a branch a term.
     fn output_block<const M: usize>(&self, x: &[T; N], u: T) -> T {
         let mut y = self.params.d * u;
         for (ci, xi) in self.params.c.iter().zip(x).take(M) {

@@ -24,8 +24,10 @@
 //! for the held command, a constant forcing whose `Ω` is `A`'s alone, 9·10⁻¹⁸. Where `Ω L`
 //! is not small, substeps divide `L`.
 //!
-//! The forcing is read from the right-hand side itself, `g(t) = f(t, 0)`, so any
-//! [`Rhs`] that declares its constant `A` ([`Rhs::linear_part`]) can be integrated:
+//! The forcing `g(t) = f(t, 0)` is read from the right-hand side itself
+//! ([`Rhs::forcing`], which evaluates `f` at the zero state unless the system gives it
+//! directly, as an LTI plant does), so any [`Rhs`] that declares its constant `A`
+//! ([`Rhs::linear_part`]) can be integrated:
 //! three evaluations a step (a sine and a cosine each for a sinusoidal disturbance)
 //! against Dormand–Prince's seven or more (it restarts at every sample, where the held
 //! command changes), and no step-size control at all.

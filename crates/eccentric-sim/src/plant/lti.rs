@@ -389,9 +389,6 @@ mod tests {
         assert!(m.state_space().unwrap().dc_gain().unwrap()[(0, 1)].abs() < 1e-14);
     }
 
-    /// The open-loop plant in the sampled-data loop against the exact solution: a
-    /// constant-frequency disturbance into P gives, after the transient, the sinusoid of
-    /// amplitude |P(jω)| and phase ∠P(jω).
     /// The forcing the exact step reads is the derivatives at the zero state, to the bit
     /// (an exact zero aside, whose sign may differ), for both controls and a disturbance
     /// with a swept frequency.
@@ -427,6 +424,9 @@ mod tests {
         }
     }
 
+    /// The open-loop plant in the sampled-data loop against the exact solution: a
+    /// constant-frequency disturbance into P gives, after the transient, the sinusoid of
+    /// amplitude |P(jω)| and phase ∠P(jω).
     #[test]
     fn steady_state_in_the_loop_is_the_frequency_response() {
         let omega = 10.0;
