@@ -68,10 +68,8 @@ impl TimeResponse {
         if self.data.iter().all(|c| all_finite(c)) {
             return (Cow::Borrowed(self), 0);
         }
+        // Here at least one value, so at least one row, is not finite.
         let bad = (0..self.len()).filter(|&r| !self.row_is_finite(r)).count();
-        if bad == 0 {
-            return (Cow::Borrowed(self), 0);
-        }
         let keep: Vec<usize> = (0..self.len()).filter(|&r| self.row_is_finite(r)).collect();
         let data = self
             .data
