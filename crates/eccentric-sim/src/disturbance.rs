@@ -59,6 +59,10 @@ pub struct HarmonicSeries {
     rotations: Vec<PhaseRotation>,
     /// The largest order as built.
     max_order: u32,
+    /// Whether the terms as built are the orders `1, 2, …, m` in turn, each once (the
+    /// repetitive-control paper's (21)): their powers of `e^{iθ}` are then taken as the
+    /// sum goes, without a table.
+    in_turn: bool,
 }
 
 /// A term's phase as a rotation, with the order and phase it was computed from.
@@ -128,11 +132,16 @@ impl HarmonicSeries {
     pub fn new(frequency: f64, harmonics: Vec<Harmonic>) -> Self {
         let rotations = harmonics.iter().map(PhaseRotation::of).collect();
         let max_order = harmonics.iter().map(|h| h.order).max().unwrap_or(0);
+        let in_turn = harmonics
+            .iter()
+            .enumerate()
+            .all(|(k, h)| h.order as usize == k + 1);
         Self {
             frequency,
             harmonics,
             rotations,
             max_order,
+            in_turn,
         }
     }
 
@@ -170,6 +179,18 @@ impl HarmonicSeries {
         }
         let (s1, c1) = (self.frequency * x).sin_cos();
         let mut sum = 0.0;
+        if self.in_turn {
+            // The table's powers, z^n = z^{n−1} z from z = e^{iθ}, as the sum reaches them.
+            let mut z = (c1, s1);
+            for (h, r) in self.harmonics.iter().zip(&self.rotations) {
+                if !r.matches(h) {
+                    return self.value_term_by_term(x);
+                }
+                sum += h.amplitude * (r.cos * z.0 - r.sin * z.1);
+                z = (z.0 * c1 - z.1 * s1, z.0 * s1 + z.1 * c1);
+            }
+            return sum;
+        }
         if self.max_order as usize <= SEQUENTIAL_ORDERS {
             let mut powers = [(1.0, 0.0); SEQUENTIAL_ORDERS + 1];
             let mut z = (c1, s1);

@@ -322,10 +322,73 @@ impl DormandPrince {
         self.integrate(f, t0, t1, x)
     }
 
-    // The stages combine seven arrays element by element; indices read clearest.
-    #[allow(clippy::needless_range_loop)]
+    /// Integrates on stage vectors of the state's size: on the stack for the small
+    /// systems that most runs integrate (a rotor's two states, the rig's three), where
+    /// the loops over a known length unroll and the stage sums lose their per-element
+    /// bookkeeping (about 1.4 thousand instructions a step at two states, against the
+    /// plant's six evaluations); on the scratch vectors otherwise. Both run the same
+    /// code, [`DormandPrince::integrate_on`]: the same sums in the same order, so the
+    /// same bits.
     fn integrate(
         &mut self,
+        f: &mut impl Rhs,
+        t0: f64,
+        t1: f64,
+        x: &mut [f64],
+    ) -> Result<(), OdeError> {
+        match x.len() {
+            1 => self.integrate_fixed::<1>(f, t0, t1, x),
+            2 => self.integrate_fixed::<2>(f, t0, t1, x),
+            3 => self.integrate_fixed::<3>(f, t0, t1, x),
+            4 => self.integrate_fixed::<4>(f, t0, t1, x),
+            _ => self.integrate_on_vectors(f, t0, t1, x),
+        }
+    }
+
+    /// [`DormandPrince::integrate`] on the scratch vectors whatever the size.
+    fn integrate_on_vectors(
+        &mut self,
+        f: &mut impl Rhs,
+        t0: f64,
+        t1: f64,
+        x: &mut [f64],
+    ) -> Result<(), OdeError> {
+        let mut stages = Stages {
+            k: core::mem::take(&mut self.k),
+            tmp: core::mem::take(&mut self.tmp),
+            next: core::mem::take(&mut self.next),
+        };
+        let result = self.integrate_on(&mut stages, f, t0, t1, x);
+        self.k = stages.k;
+        self.tmp = stages.tmp;
+        self.next = stages.next;
+        result
+    }
+
+    fn integrate_fixed<const N: usize>(
+        &mut self,
+        f: &mut impl Rhs,
+        t0: f64,
+        t1: f64,
+        x: &mut [f64],
+    ) -> Result<(), OdeError> {
+        let mut stages = Stages {
+            k: [[0.0; N]; 7],
+            tmp: [0.0; N],
+            next: [0.0; N],
+        };
+        // The first stage is what carries between calls (first same as last).
+        stages.k[0].copy_from_slice(&self.k[0]);
+        let result = self.integrate_on(&mut stages, f, t0, t1, x);
+        self.k[0].copy_from_slice(&stages.k[0]);
+        result
+    }
+
+    // The stages combine seven arrays element by element; indices read clearest.
+    #[allow(clippy::needless_range_loop)]
+    fn integrate_on<B: AsRef<[f64]> + AsMut<[f64]>>(
+        &mut self,
+        st: &mut Stages<B>,
         f: &mut impl Rhs,
         t0: f64,
         t1: f64,
@@ -341,34 +404,34 @@ impl DormandPrince {
                 h = t1 - t;
             }
             if !self.fsal_valid {
-                let (k0, _) = self.k.split_at_mut(1);
-                f.eval(t, x, &mut k0[0]);
+                f.eval(t, x, st.k[0].as_mut());
             }
             for s in 1..7 {
                 // Stage by stage over whole arrays (the same sums in the same order as
                 // element by element, so bit for bit the same), which the compiler
                 // compiles without a bounds check per term.
-                let tmp = &mut self.tmp[..n];
+                let tmp = &mut st.tmp.as_mut()[..n];
                 tmp.copy_from_slice(x);
-                for (a, kj) in A[s].iter().zip(&self.k).take(s) {
+                for (a, kj) in A[s].iter().zip(&st.k).take(s) {
                     let ha = h * a;
-                    for (t, k) in tmp.iter_mut().zip(&kj[..n]) {
+                    for (t, k) in tmp.iter_mut().zip(&kj.as_ref()[..n]) {
                         *t += ha * k;
                     }
                 }
-                let (_, rest) = self.k.split_at_mut(s);
-                f.eval(t + C[s] * h, &self.tmp, &mut rest[0]);
+                let (_, rest) = st.k.split_at_mut(s);
+                f.eval(t + C[s] * h, st.tmp.as_ref(), rest[0].as_mut());
                 if s == 6 {
-                    self.next.copy_from_slice(&self.tmp);
+                    st.next.as_mut().copy_from_slice(st.tmp.as_ref());
                 }
             }
+            let next = st.next.as_ref();
             let mut err = 0.0;
             for i in 0..n {
                 let mut e = 0.0;
                 for (s, es) in E.iter().enumerate() {
-                    e += es * self.k[s][i];
+                    e += es * st.k[s].as_ref()[i];
                 }
-                let scale = self.atol + self.rtol * x[i].abs().max(self.next[i].abs());
+                let scale = self.atol + self.rtol * x[i].abs().max(next[i].abs());
                 err += (h * e / scale).powi(2);
             }
             let err = (err / n.max(1) as f64).sqrt();
@@ -386,10 +449,10 @@ impl DormandPrince {
             if err <= 1.0 {
                 self.fsal_time = t + C[6] * h;
                 t = if last { t1 } else { t + h };
-                x.copy_from_slice(&self.next);
+                x.copy_from_slice(next);
                 // FSAL: the seventh stage is f at the new point.
-                let (k0, rest) = self.k.split_at_mut(1);
-                k0[0].copy_from_slice(&rest[5]);
+                let (k0, rest) = st.k.split_at_mut(1);
+                k0[0].as_mut().copy_from_slice(rest[5].as_ref());
                 self.fsal_valid = true;
                 self.steps += 1;
                 if !last || factor < 1.0 {
@@ -409,6 +472,14 @@ impl DormandPrince {
         }
         Ok(())
     }
+}
+
+/// Dormand–Prince's stage vectors for one call: arrays for a small system, the solver's
+/// scratch vectors otherwise.
+struct Stages<B> {
+    k: [B; 7],
+    tmp: B,
+    next: B,
 }
 
 /// The exponential fourth-order Runge–Kutta method of Cox & Matthews (2002, "ETDRK4"),
@@ -880,6 +951,60 @@ mod tests {
         let mut x = [1.0, 0.0];
         Rk4::new(2).advance(&mut f, 0.0, 2.0, &mut x, steps);
         ((x[0] - (2.0 * w).cos()).powi(2) + (x[1] + w * (2.0 * w).sin()).powi(2)).sqrt()
+    }
+
+    /// Dormand–Prince on stage arrays (a system of up to four states) is the same
+    /// integration as on the scratch vectors, bit for bit: over calls that carry the
+    /// first-same-as-last stage, calls from a derivative given, a rejected step and a
+    /// step the span's end shortens.
+    #[test]
+    fn dormand_prince_on_arrays_is_dormand_prince_on_vectors() {
+        fn check<const N: usize>() {
+            // A forced nonlinear chain: x_i' = −(i + 1) x_i + sin(t + x_{i+1}) + u.
+            let mut f = |t: f64, x: &[f64], dx: &mut [f64]| {
+                for i in 0..x.len() {
+                    let next = x[(i + 1) % x.len()];
+                    dx[i] = -((i + 1) as f64) * x[i] + (3.0 * t + next).sin() + 0.5;
+                }
+            };
+            let mut stack = DormandPrince::new(N, 1e-9, 1e-12, 0.5);
+            let mut heap = stack.clone();
+            let mut xs = [0.3; N];
+            let mut xh = [0.3; N];
+            let mut dx = [0.0; N];
+            for k in 0..40 {
+                let (t0, t1) = (0.137 * f64::from(k), 0.137 * f64::from(k + 1));
+                if k % 3 == 0 {
+                    f(t0, &xs, &mut dx);
+                    stack
+                        .advance_with_derivative(&mut f, t0, t1, &mut xs, &dx)
+                        .unwrap();
+                    heap.k[0].copy_from_slice(&dx);
+                    heap.fsal_valid = true;
+                } else {
+                    stack.fsal_valid = false;
+                    stack.integrate(&mut f, t0, t1, &mut xs).unwrap();
+                    heap.fsal_valid = false;
+                }
+                heap.integrate_on_vectors(&mut f, t0, t1, &mut xh).unwrap();
+                assert_eq!(
+                    xs.map(f64::to_bits),
+                    xh.map(f64::to_bits),
+                    "N = {N}, k = {k}"
+                );
+                assert_eq!(
+                    stack.derivative_at_end(t1).map(<[f64]>::to_vec),
+                    heap.derivative_at_end(t1).map(<[f64]>::to_vec)
+                );
+                assert_eq!(stack.step_counts(), heap.step_counts());
+                assert_eq!(stack.h.to_bits(), heap.h.to_bits());
+            }
+            assert!(stack.step_counts().1 > 0, "a step was rejected");
+        }
+        check::<1>();
+        check::<2>();
+        check::<3>();
+        check::<4>();
     }
 
     /// The controller's shortcut is the formula bit for bit, on either side of the
