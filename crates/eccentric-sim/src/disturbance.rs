@@ -30,8 +30,10 @@ pub struct Harmonic {
 /// ## Evaluation: one `sin_cos` for the whole series
 ///
 /// A series of several terms is evaluated from the rotation `z = e^{iωx}` alone (one
-/// `sin_cos`): `z^n = cos nωx + i sin nωx` by successive products up to order 8 and by
-/// binary powers above, and
+/// [`crate::trig::sin_cos`], a quarter of the C library's instructions at shaft angles):
+/// `z^n = cos nωx + i sin nωx` by successive products (as the sum goes when the orders
+/// are `1, 2, …, m` in turn, from a table up to order 8 otherwise) and by binary powers
+/// above, and
 ///
 /// ```text
 /// Λ cos(nωx + Φ) = (Λ cos Φ) cos nωx − (Λ sin Φ) sin nωx,
@@ -177,7 +179,7 @@ impl HarmonicSeries {
         if self.harmonics.len() < 2 || self.rotations.len() != self.harmonics.len() {
             return self.value_term_by_term(x);
         }
-        let (s1, c1) = (self.frequency * x).sin_cos();
+        let (s1, c1) = crate::trig::sin_cos(self.frequency * x);
         let mut sum = 0.0;
         if self.in_turn {
             // The table's powers, z^n = z^{n−1} z from z = e^{iθ}, as the sum reaches them.

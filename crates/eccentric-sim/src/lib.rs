@@ -35,3 +35,4 @@ pub mod suite;
 pub mod sweep;
 pub mod table_format;
 pub mod trace;
+pub mod trig;
