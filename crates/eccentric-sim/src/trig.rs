@@ -1,10 +1,11 @@
-//! `sin x` and `cos x` together, for the disturbance models' harmonic series.
+//! `sin x` and `cos x` together, for the plants' position-periodic terms.
 //!
 //! The simulators evaluate a harmonic disturbance at every stage of every integration
-//! step, one `sin_cos` of the shaft angle each ([`crate::disturbance::HarmonicSeries`]);
-//! the C library's `sincos` took about 226 instructions a call there (it saves and
-//! restores the rounding mode, and reduces every argument beyond `π/4` on its general
-//! path), 14 % of `eccentric reproduce`. The shaft angles are moderate (a few thousand
+//! step, one `sin_cos` of the shaft angle each ([`crate::disturbance::HarmonicSeries`],
+//! and the rig's normal force `ρ(x)` with its slope, [`crate::plant::EccentricRig`]);
+//! the C library's `sincos` took 137–226 instructions a call there (callgrind; it
+//! saves and restores the rounding mode around a reduction made for every argument
+//! up to `10³⁰⁸`), a fifth of `eccentric reproduce`. The shaft angles are moderate (a few thousand
 //! radians in the longest run), where a short reduction is exact enough:
 //!
 //! ```text

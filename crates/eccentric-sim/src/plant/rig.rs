@@ -193,7 +193,7 @@ impl EccentricRig {
     fn ratio_and_slope(&self, x: f64) -> (f64, f64) {
         let w = self.frequency();
         let eps = self.modulation();
-        let (s, c) = (w * x + self.phase).sin_cos();
+        let (s, c) = crate::trig::sin_cos(w * x + self.phase);
         (1.0 + eps * c, -eps * w * s)
     }
 
