@@ -193,9 +193,14 @@ pub fn reproduce(
     if files.is_empty() {
         return Err(ReproduceError::NoScenarioFile(scenarios.to_owned()));
     }
+    // Parsed in parallel: a repetitive controller's K2 is designed by the convex solver
+    // as its scenario is read (8 designs, about a quarter of a second in all). The first
+    // file in name order that fails is the one reported, as when read one by one.
     let parsed: Vec<Scenario> = files
-        .iter()
+        .par_iter()
         .map(|f| Scenario::from_file(f))
+        .collect::<Vec<_>>()
+        .into_iter()
         .collect::<Result<_, _>>()?;
     let mut names = BTreeSet::new();
     for s in &parsed {

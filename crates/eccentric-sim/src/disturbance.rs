@@ -181,7 +181,9 @@ impl HarmonicSeries {
         }
         let (s1, c1) = crate::trig::sin_cos(self.frequency * x);
         let mut sum = 0.0;
-        if self.in_turn {
+        // Above the table's orders the in-turn products would round differently from
+        // the binary powers the series has always used there: those keep them.
+        if self.in_turn && self.max_order as usize <= SEQUENTIAL_ORDERS {
             // The table's powers, z^n = z^{n−1} z from z = e^{iθ}, as the sum reaches them.
             let mut z = (c1, s1);
             for (h, r) in self.harmonics.iter().zip(&self.rotations) {

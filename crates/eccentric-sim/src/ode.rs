@@ -956,7 +956,8 @@ mod tests {
     /// Dormand–Prince on stage arrays (a system of up to four states) is the same
     /// integration as on the scratch vectors, bit for bit: over calls that carry the
     /// first-same-as-last stage, calls from a derivative given, a rejected step and a
-    /// step the span's end shortens.
+    /// step the span's end shortens. (Against the single implementation before the
+    /// arrays, the check is `eccentric reproduce`'s outputs, byte-identical.)
     #[test]
     fn dormand_prince_on_arrays_is_dormand_prince_on_vectors() {
         fn check<const N: usize>() {
@@ -972,6 +973,7 @@ mod tests {
             let mut xs = [0.3; N];
             let mut xh = [0.3; N];
             let mut dx = [0.0; N];
+            let mut carried = 0;
             for k in 0..40 {
                 let (t0, t1) = (0.137 * f64::from(k), 0.137 * f64::from(k + 1));
                 if k % 3 == 0 {
@@ -992,14 +994,17 @@ mod tests {
                     xh.map(f64::to_bits),
                     "N = {N}, k = {k}"
                 );
-                assert_eq!(
-                    stack.derivative_at_end(t1).map(<[f64]>::to_vec),
-                    heap.derivative_at_end(t1).map(<[f64]>::to_vec)
-                );
+                let end = stack.derivative_at_end(t1).map(<[f64]>::to_vec);
+                assert_eq!(end, heap.derivative_at_end(t1).map(<[f64]>::to_vec));
+                carried += usize::from(end.is_some());
                 assert_eq!(stack.step_counts(), heap.step_counts());
                 assert_eq!(stack.h.to_bits(), heap.h.to_bits());
             }
             assert!(stack.step_counts().1 > 0, "a step was rejected");
+            assert!(
+                carried > 30,
+                "the last stage carried at {carried} of 40 ends"
+            );
         }
         check::<1>();
         check::<2>();

@@ -3,22 +3,24 @@
 //! The simulators evaluate a harmonic disturbance at every stage of every integration
 //! step, one `sin_cos` of the shaft angle each ([`crate::disturbance::HarmonicSeries`],
 //! and the rig's normal force `ρ(x)` with its slope, [`crate::plant::EccentricRig`]);
-//! the C library's `sincos` took 137–226 instructions a call there (callgrind; it
-//! saves and restores the rounding mode around a reduction made for every argument
-//! up to `10³⁰⁸`), a fifth of `eccentric reproduce`. The shaft angles are moderate (a few thousand
-//! radians in the longest run), where a short reduction is exact enough:
+//! the C library's `sincos` took 137–226 instructions a call there (callgrind; it saves
+//! and restores the rounding mode each call), a fifth of `eccentric reproduce`. The shaft
+//! angles are moderate (a few thousand radians in the longest run), where a short
+//! reduction is exact enough:
 //!
 //! ```text
-//! k = nearest integer to x · 2/π,   r = ((x − k P1) − k P2) − k P3 ∈ [−π/4, π/4] (to rounding)
+//! k = nearest integer to x · 2/π,    r = ((x − k P1) − k P2) − k P3 ∈ [−π/4, π/4]
 //! ```
 //!
-//! with `P1 + P2 + P3 = π/2` to 1e-37, `P1` and `P2` of 33 significant bits (so that `k P1`
-//! and `k P2` are exact for `|k| < 2²⁰`, and `x − k P1` is exact by Sterbenz's lemma), then
-//! the Taylor polynomials of `sin r` (to `r¹⁵`) and `cos r` (to `r¹⁶`), whose first omitted
-//! terms are below `6·10⁻¹⁷ |r|` and `2·10⁻¹⁸` on `|r| ≤ π/4`, and the quadrant `k mod 4`.
-//! The constants are `π/2` split from its decimal expansion in exact rational arithmetic,
-//! the coefficients `±1/n!` rounded once. Beyond `|x| = 2²⁰` (and for a non-finite `x`)
-//! the library's `sin_cos` is used.
+//! with `P1 + P2 + P3 = π/2` to about 1e-37, `P1` and `P2` of 33 significant bits (so
+//! that `k P1` and `k P2` are exact for `|k| < 2²⁰`, and `x − k P1` is exact by Sterbenz's
+//! lemma), then the Taylor polynomials of `sin r` (to `r¹⁵`) and `cos r` (to `r¹⁶`), whose
+//! first omitted terms are below `6·10⁻¹⁷ |r|` and about `2.0·10⁻¹⁸` on `|r| ≤ π/4`, and
+//! the quadrant `k mod 4`. The constants are `π/2` split from its decimal expansion in
+//! exact rational arithmetic, the coefficients `±1/n!` rounded once. Beyond `|x| = 2²⁰`,
+//! for a non-finite `x` and for `±0` (whose sign the library keeps) the library's
+//! `sin_cos` is used. Of the crates, `libm`'s `sincos` (a port of musl's) was measured:
+//! 127 instructions a call in `rep-fig5`, 1 % of that run saved, against this one's 4 %.
 //!
 //! **Accuracy.** Within 1.2·10⁻¹⁶ (a unit in the last place of a value near 1) of the
 //! library's values, which are within about half a unit of the truth, for `|x| ≤ 10⁴`
@@ -26,9 +28,9 @@
 //! `2²⁰`, where the rounding of `r`'s second difference adds a unit (a reduction in
 //! double-double arithmetic would remove it; no run needs it). Tested over a million
 //! arguments a scale with a fixed seed, near the multiples of `π/4` where the quadrants
-//! meet, and at the range's ends. The values differ from the library's in the last bit
-//! now and then, so a simulation's traces differ from a build with the library's
-//! `sin_cos` in their last digits, not in their accuracy.
+//! meet (up to ±3142 rad), and at the range's ends. The values differ from the library's
+//! in the last bit now and then, so a simulation's traces differ from a build with the
+//! library's `sin_cos` in their last digits, not in their accuracy.
 
 /// `π/2` to 33 significant bits.
 const PIO2_1: f64 = 1.5707963267341256;
@@ -46,8 +48,8 @@ const RANGE: f64 = 1_048_576.0;
 /// (the module's note gives the method and its accuracy).
 #[inline]
 pub fn sin_cos(x: f64) -> (f64, f64) {
-    // A NaN fails the comparison too, and goes to the library.
-    if x.abs() > RANGE || x.is_nan() {
+    // A NaN and a zero go to the library too: the polynomial would give `sin(−0) = +0`.
+    if x.abs() > RANGE || x.is_nan() || x == 0.0 {
         return x.sin_cos();
     }
     let k = (x * core::f64::consts::FRAC_2_PI + SHIFT) - SHIFT;
@@ -141,6 +143,10 @@ mod tests {
             core::f64::consts::FRAC_PI_2 * 667_544.0,
         ]));
         assert!(d <= 2.3e-16, "{d:e} at x = {x}");
+        for z in [0.0f64, -0.0] {
+            let (s, c) = sin_cos(z);
+            assert_eq!((s.to_bits(), c), (z.to_bits(), 1.0), "the sign of {z}");
+        }
     }
 
     #[test]
