@@ -154,3 +154,30 @@ fn real_exports_round_trip() {
     let t = export::read_table_csv(&export::table_csv(&id.fit, 3600)).unwrap();
     assert!(t.iter().all(|(x, v)| *v == id.disturbance(*x)));
 }
+
+/// The AEC paper's diagnostic on the speed log with anticogging off (README's example):
+/// the single-sinusoid observer diverges there, and says so, rather than reporting the
+/// state the compensator held once it refused the diverging step (`θ̂ = −1.3`, `−ẑ1`
+/// two thousand times the fit's disturbance, before the observer's refusal was read).
+#[test]
+fn the_aec_observer_on_the_speed_log_reports_its_divergence() {
+    let mut o = options(true);
+    o.aec = true;
+    o.orders = Orders::Auto {
+        max_order: 200,
+        alpha: 0.01,
+    };
+    o.log.conditions = vec![Condition::parse("Function Activated=0").unwrap()];
+    let run = identify_file(&data("speed_test1.csv"), &o, &mut |_| {}).unwrap();
+    let why = run
+        .aec
+        .as_ref()
+        .expect_err("the observer diverges on this log");
+    assert!(why.starts_with("the observer diverged at t = "), "{why}");
+    let t: f64 = why
+        .trim_start_matches("the observer diverged at t = ")
+        .trim_end_matches(" s")
+        .parse()
+        .unwrap();
+    assert!((1.0..10.0).contains(&t), "{why}");
+}

@@ -28,7 +28,9 @@
 //! with correlation 0.9999. With 0.005 rad/s of noise on the velocity `ẑ1` still follows
 //! (0.9998) but `θ̂` wanders (`√θ̂` = 3.7, 4.6, 2.9 after 30, 60, 90 s): the adaptation
 //! law's `v²` terms and the loop's reaction to the noise bias it. On the real ODRI speed
-//! log it diverges (after 1 s with anticogging off, 29 s with it on; a ten times smaller
+//! log it diverges (after 1.7 s with anticogging off, 3.4 s with orders up to 200 in the
+//! fit, 29 s with it on: the compensator refuses the step whose state would not be
+//! finite, which is read here as the divergence; a ten times smaller
 //! `γ` runs but locks onto order ≈ 75): the single-sinusoid observer needs a cleaner
 //! signal than a current with broadband content and a shaft that nearly stalls. The
 //! least-squares fit is the estimate to use; the observer is a check when it agrees.
@@ -36,6 +38,7 @@
 use super::model::Fit;
 use super::samples::AecRow;
 use eccentric::aec::{AecConfig, AecParams, AecState};
+use eccentric::fault::FaultKind;
 use eccentric::{Compensator, Measurement, Mode, Setpoint, VelocityInput};
 
 /// The AEC observer's result.
@@ -147,6 +150,22 @@ pub fn run(rows: &[AecRow], fit: &Fit, j: f64) -> Result<AecDiagnostic, String> 
         );
         // The observer integrates the next interval with the command the plant got.
         state.last_command = u_obs(r);
+        // The compensator refuses a step whose state would not be finite and holds the
+        // last one (issue 11); offline, that is the observer diverging. A refused input
+        // (out of range, a jump) is reported as such: the estimate would be of a held
+        // state.
+        match (state.fault.active, state.fault.last_kind) {
+            (true, Some(FaultKind::Result)) => {
+                return Err(format!("the observer diverged at t = {} s", r.t));
+            }
+            (true, Some(kind)) => {
+                return Err(format!(
+                    "the observer refused the sample at t = {} s ({kind:?})",
+                    r.t
+                ));
+            }
+            _ => {}
+        }
         if !state.theta_hat.is_finite() || !state.z1_hat.is_finite() {
             return Err(format!("the observer diverged at t = {} s", r.t));
         }
