@@ -69,8 +69,8 @@ impl TimeResponse {
             return (Cow::Borrowed(self), 0);
         }
         // Here at least one value, so at least one row, is not finite.
-        let bad = (0..self.len()).filter(|&r| !self.row_is_finite(r)).count();
         let keep: Vec<usize> = (0..self.len()).filter(|&r| self.row_is_finite(r)).collect();
+        let bad = self.len() - keep.len();
         let data = self
             .data
             .iter()

@@ -151,9 +151,9 @@ pub fn run(rows: &[AecRow], fit: &Fit, j: f64) -> Result<AecDiagnostic, String> 
         // The observer integrates the next interval with the command the plant got.
         state.last_command = u_obs(r);
         // The compensator refuses a step whose state would not be finite and holds the
-        // last one (issue 11); offline, that is the observer diverging. A refused input
-        // (out of range, a jump) is reported as such: the estimate would be of a held
-        // state.
+        // last one (issue 11), so its state stays finite: offline, that refusal is the
+        // observer diverging. A refused input (out of range, a jump) is reported as
+        // such: the estimate would be of a held state.
         match (state.fault.active, state.fault.last_kind) {
             (true, Some(FaultKind::Result)) => {
                 return Err(format!("the observer diverged at t = {} s", r.t));
@@ -165,9 +165,6 @@ pub fn run(rows: &[AecRow], fit: &Fit, j: f64) -> Result<AecDiagnostic, String> 
                 ));
             }
             _ => {}
-        }
-        if !state.theta_hat.is_finite() || !state.z1_hat.is_finite() {
-            return Err(format!("the observer diverged at t = {} s", r.t));
         }
         if i >= half {
             let z = -state.z1_hat;
