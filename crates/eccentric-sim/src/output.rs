@@ -432,11 +432,7 @@ pub fn trace_panels(trace: &TimeResponse, panels: &[Panel]) -> Vec<PanelPlot> {
                 .iter()
                 .filter_map(|c| {
                     let spec = trace.spec(c)?;
-                    Some(Series {
-                        label: spec.label.to_owned(),
-                        x: t.to_vec(),
-                        y: trace.column(c)?.to_vec(),
-                    })
+                    Some(Series::reduced(spec.label, t, trace.column(c)?))
                 })
                 .collect(),
             log_x: false,
@@ -475,11 +471,11 @@ pub fn comparison_panels(runs: &[Run]) -> Vec<PanelPlot> {
             series: runs
                 .iter()
                 .filter_map(|r| {
-                    Some(Series {
-                        label: r.controller.clone(),
-                        x: r.result.trace.t().to_vec(),
-                        y: r.result.trace.column(c)?.to_vec(),
-                    })
+                    Some(Series::reduced(
+                        r.controller.as_str(),
+                        r.result.trace.t(),
+                        r.result.trace.column(c)?,
+                    ))
                 })
                 .collect(),
             log_x: false,
