@@ -269,10 +269,14 @@ fn draw_panel(
                 .map_err(|x| e(&x))?;
             for (i, (label, x, y)) in series.iter().enumerate() {
                 let colour = COLOURS[i % COLOURS.len()];
-                // Drawn as separate, thin segments: plotters' wide-line joins are not capped
-                // on the inner side, so a polyline that reverses within a pixel column (a
-                // bursting or noisy trace) would spike far outside the panel, and wide
-                // steep lines are drawn outside the chart (plotters issues #347, #549).
+                // One thin path: plotters draws a path of width 1 as the line from each
+                // point to the next (`DrawingBackend::draw_path`), the same pixels as
+                // separate segments, without an element, an allocation and two
+                // translations a segment. Wider lines would be polygons, whose joins are
+                // not capped on the inner side: a polyline that reverses within a pixel
+                // column (a bursting or noisy trace) would spike far outside the panel,
+                // and wide steep lines are drawn outside the chart (plotters issues #347,
+                // #549), so the width stays 1.
                 // Non-finite rows are left out; huge finite values are clamped to the
                 // axis limit (drawn at the panel's edge).
                 let points: Vec<(f64, f64)> = x
@@ -282,11 +286,10 @@ fn draw_panel(
                     .filter_map(|(a, b)| Some((drawable(*a)?, drawable(*b)?)))
                     .collect();
                 chart
-                    .draw_series(
-                        points
-                            .windows(2)
-                            .map(|w| PathElement::new(vec![w[0], w[1]], colour.stroke_width(1))),
-                    )
+                    .draw_series(std::iter::once(PathElement::new(
+                        points,
+                        colour.stroke_width(1),
+                    )))
                     .map_err(|x| e(&x))?
                     .label(label.as_str())
                     .legend(move |(lx, ly)| {
