@@ -228,7 +228,7 @@ impl ContinuousAfc {
     /// What depends on the time alone: the phase, its sine and cosine, the disturbance.
     fn time_terms(&self, t: f64) -> TimeTerms {
         let alpha = self.profile.phase(t);
-        let (s, c) = alpha.sin_cos();
+        let (s, c) = crate::trig::sin_cos(alpha);
         TimeTerms {
             t,
             s,

@@ -176,6 +176,14 @@ impl HarmonicSeries {
 
     /// `d(x)`.
     pub fn value(&self, x: f64) -> f64 {
+        if let ([h], [r]) = (self.harmonics.as_slice(), self.rotations.as_slice()) {
+            if r.matches(h) {
+                // One term (eq. (2) of the AEC paper, the AFC's sinusoid): its own
+                // argument, not a power of the fundamental's rotation.
+                let (s, c) = crate::trig::sin_cos(f64::from(h.order) * self.frequency * x);
+                return h.amplitude * (r.cos * c - r.sin * s);
+            }
+        }
         if self.harmonics.len() < 2 || self.rotations.len() != self.harmonics.len() {
             return self.value_term_by_term(x);
         }
@@ -292,35 +300,37 @@ pub enum FrequencyProfile {
 impl FrequencyProfile {
     /// `ω_d(t)` (rad/s).
     pub fn frequency(&self, t: f64) -> f64 {
-        match *self {
-            FrequencyProfile::Constant { value } => value,
-            FrequencyProfile::Sinusoid {
-                offset,
-                amplitude,
-                rate,
-                phase,
-            } => offset + amplitude * (rate * t + phase).cos(),
-            FrequencyProfile::Linear { start, slope } => start + slope * t,
-        }
+        self.phase_and_frequency(t).1
     }
 
     /// `α(t) = ∫₀ᵗ ω_d(τ) dτ` (rad).
     pub fn phase(&self, t: f64) -> f64 {
+        self.phase_and_frequency(t).0
+    }
+
+    /// `(α(t), ω_d(t))`, the sweep's `sin` and `cos` from one [`crate::trig::sin_cos`]
+    /// (a sample of the AFC's loop asks for both; the library's `sin` and `cos` were
+    /// 10 % of the instructions of its Fig. 11 run).
+    pub fn phase_and_frequency(&self, t: f64) -> (f64, f64) {
         match *self {
-            FrequencyProfile::Constant { value } => value * t,
+            FrequencyProfile::Constant { value } => (value * t, value),
             FrequencyProfile::Sinusoid {
                 offset,
                 amplitude,
                 rate,
                 phase,
             } => {
-                if rate == 0.0 {
+                let (s, c) = crate::trig::sin_cos(rate * t + phase);
+                let alpha = if rate == 0.0 {
                     (offset + amplitude * phase.cos()) * t
                 } else {
-                    offset * t + amplitude / rate * ((rate * t + phase).sin() - phase.sin())
-                }
+                    offset * t + amplitude / rate * (s - phase.sin())
+                };
+                (alpha, offset + amplitude * c)
             }
-            FrequencyProfile::Linear { start, slope } => start * t + 0.5 * slope * t * t,
+            FrequencyProfile::Linear { start, slope } => {
+                (start * t + 0.5 * slope * t * t, start + slope * t)
+            }
         }
     }
 
@@ -410,10 +420,10 @@ impl Disturbance {
             Disturbance::Position(s) | Disturbance::SwitchedPosition { series: s, .. } => {
                 (s.frequency * x, s.frequency * v)
             }
-            Disturbance::Time { profile, series } => (
-                series.frequency * profile.phase(t),
-                series.frequency * profile.frequency(t),
-            ),
+            Disturbance::Time { profile, series } => {
+                let (alpha, omega) = profile.phase_and_frequency(t);
+                (series.frequency * alpha, series.frequency * omega)
+            }
         }
     }
 }
