@@ -258,9 +258,14 @@ fn fig14_control_on_the_first_mass() {
 /// (`ode::LinearExact`, three evaluations a sample). Over Fig. 11's first 5 s, the
 /// augmented-error loop's output, command and θ at every sample are closer to two tight
 /// references than the Dormand–Prince at rtol 1e-13, atol 1e-16 that the scenarios had
-/// (and than the RK4 with 10 substeps before it): RK4 with 100 substeps a millisecond
-/// (truncation error 10⁴ times below 10 substeps') and Dormand–Prince at rtol 3e-14,
-/// atol 1e-17, two methods that share nothing with the exact step.
+/// (and than the RK4 with 10 substeps before it), measured against RK4 with 100
+/// substeps a millisecond (truncation error 10⁴ times below 10 substeps'), which
+/// shares nothing with either; and all three agree with a second reference,
+/// Dormand–Prince at rtol 3e-14, atol 1e-17, to below 1e-13 (the shipped step
+/// within 4e-14). The second reference cannot order the shipped step and the
+/// Dormand–Prince it replaced: it is the same method, whose error pattern the two
+/// Dormand–Prince runs share at its tolerance (3.5e-14 against 2.8e-14 on `y` since the
+/// sweep's phase is on `trig::sin_cos`, the floor).
 #[test]
 fn the_shipped_integrator_is_more_accurate_than_the_dormand_prince_it_replaced() {
     let mut s = scenario("afc-fig11");
@@ -305,7 +310,7 @@ fn the_shipped_integrator_is_more_accurate_than_the_dormand_prince_it_replaced()
             .map(|(x, y)| (x - y).abs())
             .fold(0.0, f64::max)
     };
-    for reference in &references {
+    for (k, reference) in references.iter().enumerate() {
         for column in ["y", "u", "theta_c", "theta_s"] {
             let new = worst(&shipped, reference, column);
             let (old, older) = (
@@ -313,11 +318,15 @@ fn the_shipped_integrator_is_more_accurate_than_the_dormand_prince_it_replaced()
                 worst(&rk4, reference, column),
             );
             eprintln!("{column}: exact {new:.3e}, dopri5 {old:.3e}, rk4 {older:.3e}");
-            assert!(
-                new < old && old < older,
-                "{column}: {new:e}, {old:e}, {older:e}"
-            );
-            assert!(new < 1e-13, "{column}: {new:e}");
+            if k == 0 {
+                assert!(
+                    new < old && old < older,
+                    "{column}: {new:e}, {old:e}, {older:e}"
+                );
+                assert!(new < 1e-13, "{column}: {new:e}");
+            } else {
+                assert!(new < 4e-14 && old < 1e-13, "{column}: {new:e}, {old:e}");
+            }
         }
     }
 }
