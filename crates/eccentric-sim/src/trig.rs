@@ -78,7 +78,7 @@ fn sin_tail(z: f64) -> f64 {
         1.0 / 6_227_020_800.0,
         -1.0 / 1_307_674_368_000.0,
     ];
-    S[0] + z * (S[1] + z * (S[2] + z * (S[3] + z * (S[4] + z * (S[5] + z * S[6])))))
+    estrin(&S, z)
 }
 
 /// `(cos r − 1 + r²/2)/r⁴` as a polynomial in `z = r²`: `1/4! − z/6! + … + z⁶/16!`.
@@ -93,7 +93,23 @@ fn cos_tail(z: f64) -> f64 {
         -1.0 / 87_178_291_200.0,
         1.0 / 20_922_789_888_000.0,
     ];
-    C[0] + z * (C[1] + z * (C[2] + z * (C[3] + z * (C[4] + z * (C[5] + z * C[6])))))
+    estrin(&C, z)
+}
+
+/// `p[0] + p[1] z + … + p[6] z⁶` by Estrin's scheme: the pairs `p[2i] + p[2i+1] z` at
+/// once, then combined with `z²` and `z⁴`. Three multiply–add levels deep instead of
+/// Horner's six: an integration step waits for each evaluation of its right-hand side,
+/// so the polynomial's latency, not its instruction count, is what the caller sees
+/// (the terms beyond the first two are below `z²/5! ≤ 3.2·10⁻³` of the sum, so the
+/// order of the additions moves the result by far less than a unit).
+#[inline]
+fn estrin(p: &[f64; 7], z: f64) -> f64 {
+    let z2 = z * z;
+    let z4 = z2 * z2;
+    let a = p[0] + p[1] * z;
+    let b = p[2] + p[3] * z;
+    let c = p[4] + p[5] * z;
+    (a + z2 * b) + z4 * (c + z2 * p[6])
 }
 
 #[cfg(test)]
