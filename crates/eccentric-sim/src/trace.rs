@@ -142,33 +142,21 @@ impl TimeResponse {
         // exponent (`1e+16`, as Python's `repr`), in half `ryu`'s time on this machine
         // (31.6 against 64.0 ns a number), which was most of the writing of a trace.
         // The text goes out in blocks of about 64 KiB, not a row at a time through the
-        // writer's buffer. A value with the bits of the one above it (a held reference,
-        // a fault flag, a command in its limit: 14–20 % of the AFC's and the AEC's
-        // traces) repeats that one's text from the block instead of formatting it again.
+        // writer's buffer.
         const BLOCK: usize = 1 << 16;
-        const NONE: (usize, usize) = (usize::MAX, 0);
         let mut buf = zmij::Buffer::new();
         let mut block = Vec::with_capacity(BLOCK + 32 * self.data.len());
-        let mut above = vec![NONE; self.data.len()];
         for r in 0..self.len() {
             for (k, c) in self.data.iter().enumerate() {
                 if k > 0 {
                     block.push(b',');
                 }
-                let at = block.len();
-                let (start, len) = above[k];
-                if start != usize::MAX && c[r].to_bits() == c[r - 1].to_bits() {
-                    block.extend_from_within(start..start + len);
-                } else {
-                    block.extend_from_slice(buf.format(c[r]).as_bytes());
-                }
-                above[k] = (at, block.len() - at);
+                block.extend_from_slice(buf.format(c[r]).as_bytes());
             }
             block.push(b'\n');
             if block.len() >= BLOCK {
                 out.write_all(&block)?;
                 block.clear();
-                above.fill(NONE);
             }
         }
         out.write_all(&block)?;
@@ -283,45 +271,6 @@ mod tests {
                 .unwrap();
         }
         assert_eq!(ours, theirs.into_inner().unwrap());
-    }
-
-    /// A value repeated from the row above is copied from the text already written,
-    /// across the blocks in which the rows go out: still the `csv` writer's bytes. `0.0`
-    /// under `−0.0` (equal, other bits) is formatted afresh; a NaN under a NaN repeats.
-    #[test]
-    fn repeated_values_are_the_csv_writer_s_text_across_blocks() {
-        let specs = vec![
-            ColumnSpec::new("t", "s", "time"),
-            ColumnSpec::new("held", "-", "a held value"),
-            ColumnSpec::new("flag", "-", "a flag that flips"),
-        ];
-        let n = 20_000;
-        let mut r = TimeResponse::new(specs, n);
-        let special = [-0.0, 0.0, f64::NAN, f64::NAN, 1.0 / 3.0, 1.0 / 3.0];
-        let rows: Vec<[f64; 3]> = (0..n)
-            .map(|k| {
-                [
-                    k as f64 * 1e-3,
-                    if k % 1000 < 700 { 20.0 } else { k as f64 / 7.0 },
-                    special[(k / 3) % special.len()],
-                ]
-            })
-            .collect();
-        for row in &rows {
-            r.push(row);
-        }
-        let mut ours = Vec::new();
-        r.write_csv(&mut ours).unwrap();
-        assert!(ours.len() > 4 << 16, "the rows span several blocks");
-        let mut theirs = csv::Writer::from_writer(Vec::new());
-        theirs.write_record(["t", "held", "flag"]).unwrap();
-        let mut buf = zmij::Buffer::new();
-        for row in &rows {
-            theirs
-                .write_record(row.iter().map(|v| buf.format(*v).to_owned()))
-                .unwrap();
-        }
-        assert!(ours == theirs.into_inner().unwrap());
     }
 
     /// Issue 11: the 5·10⁷-sample cap reserved 400 MB a column up front (5.2 GB a
