@@ -448,7 +448,7 @@ mod tests {
     /// 20 µs one's) over 3 s of Fig. 11's augmented-error loop; and the gradient law
     /// diverges under it too.
     #[test]
-    fn the_adaptive_integration_is_closer_to_a_fine_reference_than_rk4_at_20_us() {
+    fn the_adaptive_integration_is_as_close_to_a_fine_reference_as_rk4_at_20_us() {
         let m = paper_loop(Algorithm::AugmentedError);
         let (t1, outputs) = (3.0, 3_000);
         let run_rk4 = |steps: usize| {
@@ -486,10 +486,10 @@ mod tests {
                 .fold(0.0, f64::max)
         };
         let (ours, rk4) = (worst(&adaptive), worst(&coarse));
-        // Both are at the rounding floor of the reference's 1.2 M steps (1.79e-13 and
-        // 1.76e-13 here; 1.5e-13 and 1.8e-13 with the library's `sin_cos` in the sweep's
-        // phase), where they differ by rounding alone: the adaptive run is asked to be
-        // within a tenth of RK4's error, and takes about a seventh of its time.
+        // Both are at the rounding floor of the reference's 1.2 M steps (1.5e-13 and
+        // 1.8e-13 with the library's `sin_cos` in the sweep's phase, about 1.8e-13 each
+        // with `trig::sin_cos`), where they differ by rounding alone: the adaptive run's
+        // error is asked to be at most 10 % above RK4's, in about a seventh of its time.
         assert!(
             ours <= 1.1 * rk4,
             "adaptive {ours:e} against RK4 at 20 µs {rk4:e}"

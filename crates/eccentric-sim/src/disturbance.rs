@@ -44,8 +44,8 @@ pub struct Harmonic {
 /// every integration step, where a `cos` per term was most of their time (issue 9). The
 /// rounding differs from the term-by-term `cos`, not the accuracy: `z^n` carries the
 /// rounding of `ωx` multiplied by `n`, as `cos(nωx + Φ)` carries the rounding of `nωx`
-/// (tested against an evaluation in double-double arithmetic). A single term keeps the
-/// one `cos`, which is cheaper than a `sin_cos`.
+/// (tested against an evaluation in double-double arithmetic). A single term takes the
+/// [`crate::trig::sin_cos`] of its own argument `nωx` and the same rotation by `Φ`.
 ///
 /// The fields stay public (scenario transforms scale the amplitudes in place); the cached
 /// `cos Φ`, `sin Φ` remember the order and phase they were computed for, and a term whose
@@ -176,13 +176,13 @@ impl HarmonicSeries {
 
     /// `d(x)`.
     pub fn value(&self, x: f64) -> f64 {
-        if let ([h], [r]) = (self.harmonics.as_slice(), self.rotations.as_slice()) {
-            if r.matches(h) {
-                // One term (eq. (2) of the AEC paper, the AFC's sinusoid): its own
-                // argument, not a power of the fundamental's rotation.
-                let (s, c) = crate::trig::sin_cos(f64::from(h.order) * self.frequency * x);
-                return h.amplitude * (r.cos * c - r.sin * s);
-            }
+        if let ([h], [r]) = (self.harmonics.as_slice(), self.rotations.as_slice())
+            && r.matches(h)
+        {
+            // One term (eq. (2) of the AEC paper, the AFC's sinusoid): its own
+            // argument, not a power of the fundamental's rotation.
+            let (s, c) = crate::trig::sin_cos(f64::from(h.order) * self.frequency * x);
+            return h.amplitude * (r.cos * c - r.sin * s);
         }
         if self.harmonics.len() < 2 || self.rotations.len() != self.harmonics.len() {
             return self.value_term_by_term(x);
@@ -298,9 +298,17 @@ pub enum FrequencyProfile {
 }
 
 impl FrequencyProfile {
-    /// `ω_d(t)` (rad/s).
+    /// `ω_d(t)` (rad/s), the second of [`FrequencyProfile::phase_and_frequency`].
     pub fn frequency(&self, t: f64) -> f64 {
-        self.phase_and_frequency(t).1
+        match *self {
+            FrequencyProfile::Sinusoid {
+                offset,
+                amplitude,
+                rate,
+                phase,
+            } => offset + amplitude * crate::trig::sin_cos(rate * t + phase).1,
+            _ => self.phase_and_frequency(t).1,
+        }
     }
 
     /// `α(t) = ∫₀ᵗ ω_d(τ) dτ` (rad).
@@ -310,7 +318,8 @@ impl FrequencyProfile {
 
     /// `(α(t), ω_d(t))`, the sweep's `sin` and `cos` from one [`crate::trig::sin_cos`]
     /// (a sample of the AFC's loop asks for both; the library's `sin` and `cos` were
-    /// 10 % of the instructions of its Fig. 11 run).
+    /// 10 % of the instructions of its Fig. 11 run). The sweep's phase `φ` goes through
+    /// the same `sin_cos`, so that `α(0) = 0` exactly and, at `rate = 0`, `α = ω_d t`.
     pub fn phase_and_frequency(&self, t: f64) -> (f64, f64) {
         match *self {
             FrequencyProfile::Constant { value } => (value * t, value),
@@ -321,10 +330,11 @@ impl FrequencyProfile {
                 phase,
             } => {
                 let (s, c) = crate::trig::sin_cos(rate * t + phase);
+                let (s0, c0) = crate::trig::sin_cos(phase);
                 let alpha = if rate == 0.0 {
-                    (offset + amplitude * phase.cos()) * t
+                    (offset + amplitude * c0) * t
                 } else {
-                    offset * t + amplitude / rate * (s - phase.sin())
+                    offset * t + amplitude / rate * (s - s0)
                 };
                 (alpha, offset + amplitude * c)
             }
@@ -486,6 +496,12 @@ mod tests {
                 phase: 0.0,
             },
             FrequencyProfile::Sinusoid {
+                offset: 18.0,
+                amplitude: -15.0,
+                rate: 1.2566370614359172,
+                phase: 1.02,
+            },
+            FrequencyProfile::Sinusoid {
                 offset: 2.0,
                 amplitude: 1.0,
                 rate: 0.0,
@@ -497,7 +513,17 @@ mod tests {
             },
         ];
         for p in profiles {
-            assert_eq!(p.phase(0.0), 0.0);
+            // The sweep's phase goes through one `sin_cos`: α(0) is exactly 0 whatever
+            // φ, `frequency` is `phase_and_frequency`'s second to the bit, and a sweep at
+            // rate 0 has α = ω_d t.
+            assert_eq!(p.phase(0.0), 0.0, "{p:?}");
+            for t in [0.0, 0.3, 2.0, 6.5, 29.9] {
+                let (a, w) = p.phase_and_frequency(t);
+                assert_eq!(p.frequency(t).to_bits(), w.to_bits(), "{p:?} at {t}");
+                if let FrequencyProfile::Sinusoid { rate: 0.0, .. } = p {
+                    assert_eq!(a.to_bits(), (w * t).to_bits(), "{p:?} at {t}");
+                }
+            }
             // Composite Simpson over [0, 7] with 7000 panels.
             let n = 7000;
             let h = 7.0 / n as f64;

@@ -418,7 +418,8 @@ fn y_label(trace: &TimeResponse, columns: &[String]) -> String {
     }
 }
 
-/// The panels of one trace, ready to draw.
+/// The panels of one trace, ready to draw: each line is the [`Series::reduced`] envelope
+/// of its column, which draws the picture of the whole column.
 pub fn trace_panels(trace: &TimeResponse, panels: &[Panel]) -> Vec<PanelPlot> {
     let t = trace.t();
     panels
@@ -443,7 +444,8 @@ pub fn trace_panels(trace: &TimeResponse, panels: &[Panel]) -> Vec<PanelPlot> {
 }
 
 /// Panels overlaying the compensators of a scenario: the error (or output), the
-/// command, and θ̂ where some compensator has it.
+/// command, and θ̂ where some compensator has it (each line a [`Series::reduced`]
+/// envelope, as in [`trace_panels`]).
 pub fn comparison_panels(runs: &[Run]) -> Vec<PanelPlot> {
     let Some(first) = runs.first() else {
         return Vec::new();

@@ -37,8 +37,8 @@ impl Series {
     }
 }
 
-/// The pixel columns a panel's [`envelope`] keeps: about its width in pixels, so that
-/// the reduction does not show.
+/// The buckets of a panel's [`envelope`]: about 2.5 a pixel column of a 640-pixel
+/// panel (1.7 of identify's 900), so that the reduction does not show.
 pub const BUCKETS: usize = 1500;
 
 /// One panel: a set of series on shared axes.

@@ -273,6 +273,44 @@ mod tests {
         assert_eq!(ours, theirs.into_inner().unwrap());
     }
 
+    /// Rows that span several of the 64 KiB blocks in which the text goes out, with
+    /// repeated and special values (`−0.0`, `0.0`, NaN), are the `csv` writer's bytes.
+    #[test]
+    fn rows_across_blocks_are_the_csv_writer_s_text() {
+        let specs = vec![
+            ColumnSpec::new("t", "s", "time"),
+            ColumnSpec::new("held", "-", "a held value"),
+            ColumnSpec::new("flag", "-", "a flag that flips"),
+        ];
+        let n = 20_000;
+        let mut r = TimeResponse::new(specs, n);
+        let special = [-0.0, 0.0, f64::NAN, f64::NAN, 1.0 / 3.0, 1.0 / 3.0];
+        let rows: Vec<[f64; 3]> = (0..n)
+            .map(|k| {
+                [
+                    k as f64 * 1e-3,
+                    if k % 1000 < 700 { 20.0 } else { k as f64 / 7.0 },
+                    special[(k / 3) % special.len()],
+                ]
+            })
+            .collect();
+        for row in &rows {
+            r.push(row);
+        }
+        let mut ours = Vec::new();
+        r.write_csv(&mut ours).unwrap();
+        assert!(ours.len() > 4 << 16, "the rows span several blocks");
+        let mut theirs = csv::Writer::from_writer(Vec::new());
+        theirs.write_record(["t", "held", "flag"]).unwrap();
+        let mut buf = zmij::Buffer::new();
+        for row in &rows {
+            theirs
+                .write_record(row.iter().map(|v| buf.format(*v).to_owned()))
+                .unwrap();
+        }
+        assert!(ours == theirs.into_inner().unwrap());
+    }
+
     /// Issue 11: the 5·10⁷-sample cap reserved 400 MB a column up front (5.2 GB a
     /// controller), which aborted under a memory limit before the first sample.
     #[test]

@@ -101,7 +101,9 @@ fn cos_tail(z: f64) -> f64 {
 /// Horner's six: an integration step waits for each evaluation of its right-hand side,
 /// so the polynomial's latency, not its instruction count, is what the caller sees
 /// (the terms beyond the first two are below `z²/5! ≤ 3.2·10⁻³` of the sum, so the
-/// order of the additions moves the result by far less than a unit).
+/// order of the additions moves the tail by far less than a unit of the result; the
+/// result itself, rounded once more, differs from Horner's by a unit for about 1 %
+/// of arguments, equally close to the library's).
 #[inline]
 fn estrin(p: &[f64; 7], z: f64) -> f64 {
     let z2 = z * z;

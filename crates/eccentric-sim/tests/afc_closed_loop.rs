@@ -256,16 +256,15 @@ fn fig14_control_on_the_first_mass() {
 /// The shipped AFC scenarios integrate their LTI plant exactly (issue 9): the matrix
 /// exponential for the state, three-point Gauss–Legendre quadrature for the disturbance
 /// (`ode::LinearExact`, three evaluations a sample). Over Fig. 11's first 5 s, the
-/// augmented-error loop's output, command and θ at every sample are closer to two tight
-/// references than the Dormand–Prince at rtol 1e-13, atol 1e-16 that the scenarios had
-/// (and than the RK4 with 10 substeps before it), measured against RK4 with 100
-/// substeps a millisecond (truncation error 10⁴ times below 10 substeps'), which
-/// shares nothing with either; and all three agree with a second reference,
-/// Dormand–Prince at rtol 3e-14, atol 1e-17, to below 1e-13 (the shipped step
-/// within 4e-14). The second reference cannot order the shipped step and the
-/// Dormand–Prince it replaced: it is the same method, whose error pattern the two
-/// Dormand–Prince runs share at its tolerance (3.5e-14 against 2.8e-14 on `y` since the
-/// sweep's phase is on `trig::sin_cos`, the floor).
+/// augmented-error loop's output, command and θ at every sample are closer to a tight
+/// reference than the Dormand–Prince at rtol 1e-13, atol 1e-16 that the scenarios had
+/// (and than the RK4 with 10 substeps before it): RK4 with 100 substeps a millisecond
+/// (truncation error 10⁴ times below 10 substeps'), which shares nothing with either.
+/// The shipped step and the Dormand–Prince it replaced also agree with a second
+/// reference, Dormand–Prince at rtol 3e-14, atol 1e-17, to below 1e-13 (the shipped
+/// step within 4e-14); that one cannot order them: it is the replaced run's method,
+/// whose error pattern the two Dormand–Prince runs share at its tolerance (on `y`,
+/// 3.5e-14 against 2.8e-14 since the sweep's phase is on `trig::sin_cos`: the floor).
 #[test]
 fn the_shipped_integrator_is_more_accurate_than_the_dormand_prince_it_replaced() {
     let mut s = scenario("afc-fig11");
