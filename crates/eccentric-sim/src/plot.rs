@@ -373,6 +373,7 @@ pub fn write_png(
     let rows = panels.len().div_ceil(columns).max(1);
     let (w, h) = (640 * columns as u32, 60 + 420 * rows as u32);
     render_png(path, (w, h), |root| {
+        root.fill(&WHITE).map_err(|x| err(x.to_string()))?;
         let (head, body) = root.split_vertically(60);
         head.titled(title, ("sans-serif", 26))
             .map_err(|x| err(x.to_string()))?;
@@ -384,15 +385,14 @@ pub fn write_png(
     })
 }
 
-/// Draws into a white RGB picture of `size` with `draw` and writes it to `path` as a PNG
-/// ([`encode_png`]). The picture starts white rather than black and filled: one pass
-/// over its 3.5 MB (at 1280 × 900) instead of two, about 4.5M instructions a figure.
+/// Draws into an RGB picture of `size` with `draw` and writes it to `path` as a PNG
+/// ([`encode_png`]).
 pub(crate) fn render_png(
     path: &Path,
     (w, h): (u32, u32),
     draw: impl FnOnce(&DrawingArea<BitMapBackend<'_>, Shift>) -> Result<(), PlotError>,
 ) -> Result<(), PlotError> {
-    let mut rgb = vec![255u8; 3 * w as usize * h as usize];
+    let mut rgb = vec![0u8; 3 * w as usize * h as usize];
     draw(&BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area())?;
     encode_png(path, &rgb, w, h).map_err(|e| PlotError {
         path: path.display().to_string(),

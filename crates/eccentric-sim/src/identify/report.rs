@@ -376,6 +376,7 @@ fn spectrum_png(
     let y_max = if y_max > 0.0 { y_max } else { 1.0 };
     let n = panels.len().max(1) as u32;
     crate::plot::render_png(path, (900 * n, 540), |root| {
+        root.fill(&WHITE).map_err(|x| plot_err(path, x))?;
         let (head, body) = root.split_vertically(50);
         head.titled(title, ("sans-serif", 24))
             .map_err(|x| plot_err(path, x))?;
