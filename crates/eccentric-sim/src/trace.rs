@@ -262,15 +262,20 @@ mod tests {
         }
         let mut ours = Vec::new();
         r.write_csv(&mut ours).unwrap();
+        assert_eq!(ours, csv_writer_text(&["t", "a,b", "y"], &rows));
+    }
+
+    /// What the `csv` crate writes for a header and rows of `zmij`'s numbers.
+    fn csv_writer_text(header: &[&str], rows: &[[f64; 3]]) -> Vec<u8> {
         let mut theirs = csv::Writer::from_writer(Vec::new());
-        theirs.write_record(["t", "a,b", "y"]).unwrap();
+        theirs.write_record(header).unwrap();
         let mut buf = zmij::Buffer::new();
-        for row in &rows {
+        for row in rows {
             theirs
                 .write_record(row.iter().map(|v| buf.format(*v).to_owned()))
                 .unwrap();
         }
-        assert_eq!(ours, theirs.into_inner().unwrap());
+        theirs.into_inner().unwrap()
     }
 
     /// Rows that span several of the 64 KiB blocks in which the text goes out, with
@@ -300,15 +305,7 @@ mod tests {
         let mut ours = Vec::new();
         r.write_csv(&mut ours).unwrap();
         assert!(ours.len() > 4 << 16, "the rows span several blocks");
-        let mut theirs = csv::Writer::from_writer(Vec::new());
-        theirs.write_record(["t", "held", "flag"]).unwrap();
-        let mut buf = zmij::Buffer::new();
-        for row in &rows {
-            theirs
-                .write_record(row.iter().map(|v| buf.format(*v).to_owned()))
-                .unwrap();
-        }
-        assert!(ours == theirs.into_inner().unwrap());
+        assert!(ours == csv_writer_text(&["t", "held", "flag"], &rows));
     }
 
     /// Issue 11: the 5·10⁷-sample cap reserved 400 MB a column up front (5.2 GB a
