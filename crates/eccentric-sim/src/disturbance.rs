@@ -330,13 +330,7 @@ impl FrequencyProfile {
                 phase,
             } => {
                 let (s, c) = crate::trig::sin_cos(rate * t + phase);
-                // φ = 0 (every shipped sweep) without the library's call that
-                // `trig::sin_cos` makes for a zero: sin(±0) = ±0, cos(±0) = 1.
-                let (s0, c0) = if phase == 0.0 {
-                    (phase, 1.0)
-                } else {
-                    crate::trig::sin_cos(phase)
-                };
+                let (s0, c0) = crate::trig::sin_cos(phase);
                 let alpha = if rate == 0.0 {
                     (offset + amplitude * c0) * t
                 } else {

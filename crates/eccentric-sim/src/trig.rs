@@ -17,9 +17,9 @@
 //! lemma), then the Taylor polynomials of `sin r` (to `r¹⁵`) and `cos r` (to `r¹⁶`), whose
 //! first omitted terms are below `6·10⁻¹⁷ |r|` and about `2.0·10⁻¹⁸` on `|r| ≤ π/4`, and
 //! the quadrant `k mod 4`. The constants are `π/2` split from its decimal expansion in
-//! exact rational arithmetic, the coefficients `±1/n!` rounded once. Beyond `|x| = 2²⁰`,
-//! for a non-finite `x` and for `±0` (whose sign the library keeps) the library's
-//! `sin_cos` is used. Of the crates, `libm`'s `sincos` (a port of musl's) was measured:
+//! exact rational arithmetic, the coefficients `±1/n!` rounded once. Beyond `|x| = 2²⁰`
+//! and for a non-finite `x` the library's `sin_cos` is used; `±0` gives `(±0, 1)`, the
+//! library's values, with the sign kept. Of the crates, `libm`'s `sincos` (a port of musl's) was measured:
 //! 127 instructions a call in `rep-fig5`, 1 % of that run saved, against this one's 4 %.
 //!
 //! **Accuracy.** Within 1.2·10⁻¹⁶ (a unit in the last place of a value near 1) of the
@@ -48,8 +48,12 @@ const RANGE: f64 = 1_048_576.0;
 /// (the module's note gives the method and its accuracy).
 #[inline]
 pub fn sin_cos(x: f64) -> (f64, f64) {
-    // A NaN and a zero go to the library too: the polynomial would give `sin(−0) = +0`.
-    if x.abs() > RANGE || x.is_nan() || x == 0.0 {
+    // The polynomial would give `sin(−0) = +0`: a zero is its own sine, exactly.
+    if x == 0.0 {
+        return (x, 1.0);
+    }
+    // A NaN goes to the library too.
+    if x.abs() > RANGE || x.is_nan() {
         return x.sin_cos();
     }
     let k = (x * core::f64::consts::FRAC_2_PI + SHIFT) - SHIFT;
