@@ -220,6 +220,104 @@ fn the_shipped_integrator_is_more_accurate_than_the_rk4_it_replaced() {
     assert!(worst(&shipped, "velocity") < 1e-8);
 }
 
+/// `rep-fig5` lets Dormand–Prince take steps, and the angle loop spans, of up to 10 ms
+/// (`max_step`) instead of the 1 ms default (`sample_time`), which cut every step short at
+/// 2 rad/s (issue 9): 40 466 steps instead of 83 144 for the rotor that tracks, 4 328
+/// instead of 20 085 for the one that stalls. What that does to the trajectory is at the
+/// level a tight integration resolves: near the trough the rotor crawls, where an angle
+/// sample's instant is the location tolerance over a small speed, and three integrations
+/// at rtol 3e-14 (steps and spans capped at 0.1, 1 and 10 ms) disagree among themselves
+/// at the angle samples by 2.9e-9 rad/s (tracking) and 6.7e-10 rad/s (stalling); the
+/// shipped and the replaced settings are within 1.5 times that of each of them (2.6e-9
+/// and 2.8e-9; 8.2e-10 and 6.8e-10), and so is the stall's instant (1.1e-10 s).
+#[test]
+fn longer_spans_for_the_slow_rotor_stay_within_what_tight_integrations_resolve() {
+    let mut s = scenario("rep-fig5.toml");
+    let Integrator::DormandPrince {
+        rtol,
+        atol,
+        max_step,
+    } = s.simulation.integrator
+    else {
+        panic!("rep-fig5 integrates with dopri5");
+    };
+    assert_eq!((rtol, atol, max_step), (1e-12, 1e-13, 0.01));
+    // The switch-in at 16 s, the stall at 18.4 s, and 12 s of rejection after them.
+    s.simulation.duration = 30.0;
+    let run = |name: &str, rtol: f64, atol: f64, max_step: f64| {
+        let mut s = s.clone();
+        s.simulation.integrator = Integrator::DormandPrince {
+            rtol,
+            atol,
+            max_step,
+        };
+        s.run_one(s.controller(name).unwrap())
+    };
+    let worst = |a: &Simulated, b: &Simulated, column: &str| -> f64 {
+        let (a, b) = (
+            a.trace.column(column).unwrap(),
+            b.trace.column(column).unwrap(),
+        );
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max)
+    };
+    let stop_t = |r: &Simulated| r.stop.as_ref().map_or(0.0, |s| s.t);
+    for name in ["nonlinear_k2", "nonlinear"] {
+        let stalls = name == "nonlinear";
+        let shipped = run(name, rtol, atol, max_step);
+        let replaced = run(name, rtol, atol, s.simulation.sample_time);
+        let tight: Vec<Simulated> = [1e-4, 1e-3, 1e-2]
+            .map(|m| run(name, 3e-14, 1e-15, m))
+            .into();
+        for r in tight.iter().chain([&shipped, &replaced]) {
+            assert_eq!(r.stop.is_some(), stalls, "{name}: {:?}", r.stop);
+            assert_eq!(
+                r.trace.len(),
+                tight[0].trace.len(),
+                "{name}: the same samples"
+            );
+        }
+        for column in ["velocity", "u", "t"] {
+            let spread = (0..3)
+                .flat_map(|i| (i + 1..3).map(move |j| (i, j)))
+                .map(|(i, j)| worst(&tight[i], &tight[j], column))
+                .fold(0.0, f64::max);
+            let off = |r: &Simulated| {
+                tight
+                    .iter()
+                    .map(|t| worst(r, t, column))
+                    .fold(0.0, f64::max)
+            };
+            let (new, old) = (off(&shipped), off(&replaced));
+            eprintln!(
+                "{name} {column}: tight among themselves {spread:.3e}; from them 10 ms {new:.3e}, 1 ms {old:.3e}"
+            );
+            assert!(
+                new <= 1.5 * spread && old <= 1.5 * spread,
+                "{name} {column}: {new:e}, {old:e} against {spread:e}"
+            );
+        }
+        if stalls {
+            let spread = tight.iter().map(stop_t).fold(f64::NEG_INFINITY, f64::max)
+                - tight.iter().map(stop_t).fold(f64::INFINITY, f64::min);
+            let off = |r: &Simulated| {
+                tight
+                    .iter()
+                    .map(|t| (stop_t(r) - stop_t(t)).abs())
+                    .fold(0.0, f64::max)
+            };
+            eprintln!(
+                "stall instant: tight among themselves {spread:.3e}; from them 10 ms {:.3e}, 1 ms {:.3e}",
+                off(&shipped),
+                off(&replaced)
+            );
+            assert!(off(&shipped) <= 1.5 * spread.max(1e-12));
+        }
+    }
+}
+
 #[test]
 fn the_scenario_files_run_one_row_per_angle_sample() {
     let s = scenario("rep-fig2.toml");

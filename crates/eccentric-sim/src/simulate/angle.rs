@@ -24,10 +24,17 @@
 //!
 //! An adaptive integrator (Dormand–Prince, exponential RK4) meets its own tolerance
 //! whatever span it is handed, so for it the cap applies after the division:
-//! `h = min(τ̂ / 10, sample_time)`, ten spans an interval (the dense trace's points
-//! between the samples), each divided as the tolerance requires. At low speed that is
-//! up to ten times fewer spans than RK4's rule; the shipped angle-sampled scenarios use
-//! Dormand–Prince at rtol 1e-12 and are more accurate for it than with RK4 (tested in
+//! `h = min(τ̂ / 10, max(max_step, sample_time))`, ten spans an interval (the dense
+//! trace's points between the samples), each divided as the tolerance requires. At low
+//! speed that is up to ten times fewer spans than RK4's rule; the shipped angle-sampled
+//! scenarios use Dormand–Prince at rtol 1e-12 and are more accurate for it than with RK4
+//! (tested in `tests/repetitive_closed_loop.rs`). `max_step` (the integrator's largest
+//! step, `sample_time` unless the scenario sets it) bounds the spans as well as the
+//! steps: a span shorter than the solver's own step cuts the step short. At 2 rad/s, where
+//! an interval of 10° lasts 87 ms and Dormand–Prince's own step at rtol 1e-12 is about
+//! 2 ms, the 1 ms default made every step a span's; `rep-fig5` sets 10 ms and takes 40 466
+//! steps instead of 83 144 for the rotor that tracks, 4 328 instead of 20 085 for the one
+//! that stalls, as close to tight integrations as they are to one another (tested in
 //! `tests/repetitive_closed_loop.rs`). After each step the angle is compared
 //! with the next target; when a step crosses it, the crossing instant `t*` is located by
 //! Newton's method on `s ↦ θ(t_j + s) − θ_k` (the derivative is the speed), safeguarded by
@@ -46,7 +53,8 @@
 //!
 //! * the speed becomes negative (the shaft reverses): [`StopReason::Reversed`];
 //! * no sample has come for the trigger's `stall_timeout` seconds (the shaft stopped or
-//!   crawls): [`StopReason::Stalled`].
+//!   crawls): [`StopReason::Stalled`], at exactly `stall_timeout` after the last sample
+//!   (the span that would pass that instant ends there).
 //!
 //! A run may start at rest (`v = 0`): the first sample is at `t = 0`, and the command it
 //! gives must set the shaft turning. Divergence (a non-finite or too large command or
@@ -165,12 +173,18 @@ pub(super) fn run<R: Record>(
     // it the located sample is integrated again from the step's start, as it always was.
     let reuse_trial = matches!(solver, Solver::Rk4 { .. });
     // RK4's steps are capped at `sample_time / substeps` (its accuracy is set by the step);
-    // an adaptive solver meets its tolerance within whatever step it is given, so its
-    // steps are capped at `sample_time` itself.
+    // an adaptive solver meets its tolerance within whatever span it is given, so its spans
+    // are capped at its own largest step, `max_step` (`sample_time` by default, and never
+    // less: a shorter `max_step` only divides the spans).
+    let span_max = match sim.integrator {
+        Integrator::DormandPrince { max_step, .. }
+        | Integrator::ExponentialRk4 { max_step, .. } => max_step.max(sim.sample_time),
+        _ => sim.sample_time,
+    };
     let cap = if reuse_trial {
         sim.sample_time
     } else {
-        sim.sample_time * f64::from(per_interval)
+        span_max * f64::from(per_interval)
     };
     let mut start = vec![0.0; n];
     let mut trial = vec![0.0; n];
@@ -210,6 +224,7 @@ pub(super) fn run<R: Record>(
         let target = theta0 + (k + 1) as f64 * angle;
         let tol = 1e-12f64.max(8.0 * f64::EPSILON * target.abs());
         let t_sample = t;
+        let t_stall = t_sample + stall_timeout;
         let mut f = crate::plant::Held { plant, u };
         // The speed at (t, x), carried from one step's end to the next step's start.
         let mut v = truth.velocity;
@@ -229,9 +244,10 @@ pub(super) fn run<R: Record>(
             first_span = false;
             let h = step(plant, t, &x, v, &mut probe, &dx, angle, cap) / f64::from(per_interval);
             // The floor keeps a shaft that coasts to a stop from taking ever shorter steps.
-            let h = h.clamp(1e-4 * sim.sample_time, sim.sample_time);
-            let last = t + h >= end;
-            let t1 = if last { end } else { t + h };
+            let h = h.clamp(1e-4 * sim.sample_time, span_max);
+            // A stall is declared at exactly `stall_timeout` after the last sample, not at
+            // the end of whichever span first passes it (spans are up to `max_step` long).
+            let t1 = if t + h >= end { end } else { t + h }.min(t_stall);
             let h = t1 - t;
             start.copy_from_slice(&x);
             let t0 = t;
@@ -336,7 +352,7 @@ pub(super) fn run<R: Record>(
                 let s1 = plant.signals(t, &x);
                 d.push(base_row(kind, t, &s1, reference.at(t).velocity, u, &measured).as_slice());
             }
-            if t - t_sample >= stall_timeout {
+            if t >= t_stall {
                 break Leg::Stopped(Stop {
                     t,
                     reason: StopReason::Stalled {
@@ -515,7 +531,13 @@ mod tests {
         ));
         assert_eq!(r.trace.len(), 3, "samples at 0, Δθ, 2Δθ");
         let t = r.trace.t();
-        assert!((stop.t - t[2] - 1.0).abs() <= 0.1 + 1e-12);
+        // At the timeout itself, not at the end of the span that passes it.
+        assert!(
+            (stop.t - t[2] - 1.0).abs() <= 1e-12,
+            "{} after {}",
+            stop.t,
+            t[2]
+        );
     }
 
     #[test]
