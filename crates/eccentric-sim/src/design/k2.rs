@@ -47,6 +47,7 @@ use clarabel::solver::{
     DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT::SecondOrderConeT,
 };
 use nalgebra::Complex;
+use std::sync::{Arc, Mutex, OnceLock, PoisonError};
 
 /// A rational weight `W̃(λ) = num(λ)/den(λ)`, polynomials in `λ` (coefficients of
 /// `λ^0, λ^1, …`).
@@ -178,9 +179,55 @@ fn sup_on_grid(weight: &Weight, k2: &[f64], points: usize) -> f64 {
         .fold(0.0, f64::max)
 }
 
+/// How many distinct designs [`design_k2`] remembers.
+const REMEMBERED: usize = 32;
+
+/// A design's inputs and its result, computed once.
+type Remembered = (
+    (Weight, usize, usize),
+    Arc<OnceLock<Result<K2Design, DesignError>>>,
+);
+
+/// The designs made so far in this process, the most recent last.
+static DESIGNS: Mutex<Vec<Remembered>> = Mutex::new(Vec::new());
+
 /// The FIR `K2` of order `order` (`order + 1` coefficients) minimising
 /// `‖W̃(1 − λK2)‖∞` on a grid of `grid` points of `[0, π]`.
+///
+/// The design is a pure function of its inputs and takes a conic programme of
+/// `3 · grid` constraints (about 0.2 G instructions at the default 10 × 512), while the
+/// controllers of a scenario folder mostly share one weight: `eccentric reproduce` read
+/// eight repetitive controllers with two distinct designs, the suite thirteen with one. So
+/// the last [`REMEMBERED`] distinct designs are kept for the process and handed out again,
+/// equal to a fresh design (tested); two threads asking for the same design at once wait
+/// for one computation.
 pub fn design_k2(weight: &Weight, order: usize, grid: usize) -> Result<K2Design, DesignError> {
+    let key = (weight.clone(), order, grid);
+    let cell = {
+        let mut designs = DESIGNS.lock().unwrap_or_else(PoisonError::into_inner);
+        match designs.iter().position(|(k, _)| *k == key) {
+            Some(i) => {
+                let hit = designs.remove(i);
+                let cell = Arc::clone(&hit.1);
+                designs.push(hit);
+                cell
+            }
+            None => {
+                if designs.len() == REMEMBERED {
+                    designs.remove(0);
+                }
+                let cell = Arc::new(OnceLock::new());
+                designs.push((key, Arc::clone(&cell)));
+                cell
+            }
+        }
+    };
+    cell.get_or_init(|| design_k2_afresh(weight, order, grid))
+        .clone()
+}
+
+/// [`design_k2`] computed, not remembered.
+fn design_k2_afresh(weight: &Weight, order: usize, grid: usize) -> Result<K2Design, DesignError> {
     weight.check()?;
     if order > 200 {
         return Err(DesignError::Invalid {
@@ -255,6 +302,33 @@ pub fn design_k2(weight: &Weight, order: usize, grid: usize) -> Result<K2Design,
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_remembered_design_is_the_fresh_one_and_inputs_are_not_confused() {
+        let a = Weight::low_pass(0.7, 1);
+        let b = Weight::low_pass(0.7, 2);
+        let first = design_k2(&a, 4, 64).unwrap();
+        assert_eq!(first, design_k2_afresh(&a, 4, 64).unwrap());
+        assert_eq!(design_k2(&a, 4, 64).unwrap(), first);
+        // Each input of the key gives its own design.
+        for (w, order, grid) in [(&b, 4, 64), (&a, 5, 64), (&a, 4, 80)] {
+            let d = design_k2(w, order, grid).unwrap();
+            assert_eq!(d, design_k2_afresh(w, order, grid).unwrap());
+            assert_ne!(d, first, "{w:?} {order} {grid}");
+        }
+        // Errors are remembered as errors.
+        assert_eq!(design_k2(&a, 4, 4), design_k2_afresh(&a, 4, 4));
+        assert!(design_k2(&a, 4, 4).is_err());
+    }
+
+    #[test]
+    fn the_remembered_designs_are_bounded() {
+        for i in 0..2 * REMEMBERED {
+            let pole = 0.1 + 0.8 * i as f64 / (2 * REMEMBERED) as f64;
+            design_k2(&Weight::low_pass(pole, 1), 2, 16).unwrap();
+        }
+        assert!(DESIGNS.lock().unwrap().len() <= REMEMBERED);
+    }
 
     #[test]
     fn unit_weight_gives_k2_zero_and_the_value_one() {
