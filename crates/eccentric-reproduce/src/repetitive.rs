@@ -2566,6 +2566,39 @@ mod tests {
         .unwrap()
     }
 
+    /// The table's "between" column reads the dense trace, whose points between the span
+    /// ends are interpolated at most `sample_time` apart: at the speeds where the spans
+    /// are longest it is the maximum of a trace ten times denser to three digits, the
+    /// printed ones (the samples themselves are the same: `sample_time` does not move the
+    /// spans).
+    #[test]
+    fn the_ripple_between_the_samples_is_resolved_by_the_dense_trace() {
+        let f2 = scenario(FIG2);
+        let plant = first_order(&f2).unwrap().clone();
+        let dist = plant.input_disturbance.clone();
+        let nonlinear = f2.controller("nonlinear").unwrap();
+        let mut fine = f2.simulation;
+        fine.sample_time /= 10.0;
+        for w in [3.0, 10.0] {
+            let between = |sim: &Simulation| {
+                let (r, dense, t_on) = table_run(&plant, &dist, nonlinear, w, RUN_REVS, sim);
+                let rest = from_rest_run(&plant, nonlinear, w, sim);
+                (
+                    cell(&r, dense.as_ref(), t_on, w, &rest, w),
+                    dense.map_or(0, |d| d.len()),
+                )
+            };
+            let ((shipped, n), (finer, n_fine)) = (between(&f2.simulation), between(&fine));
+            eprintln!(
+                "{w} rad/s: {:.6e} ({n} rows) against {:.6e} ({n_fine} rows)",
+                shipped.between, finer.between
+            );
+            assert_eq!(shipped.residual, finer.residual, "the samples are the same");
+            assert!(n_fine > 5 * n / 2, "{n} against {n_fine} rows");
+            assert!((shipped.between / finer.between - 1.0).abs() < 1e-3, "{w}");
+        }
+    }
+
     /// The speed-range study at four of its speeds.
     #[test]
     fn reduced_speed_range() {

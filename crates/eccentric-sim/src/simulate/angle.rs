@@ -66,8 +66,12 @@
 //!
 //! [`super::simulate_dense`] also records the plant at the end of every integration step
 //! (and at every sample): the speed *between* samples, where a compensator sampled `L`
-//! times a revolution cannot act. Its `velocity_measured` column holds the last sample's
-//! measurement.
+//! times a revolution cannot act. A span longer than `sample_time` (possible when
+//! `max_step` is above it) gets rows inside it too, at most `sample_time` apart, from the
+//! cubic Hermite interpolant of its ends' states and derivatives, so that the trace is as
+//! dense as with `sample_time` spans while the integration, and every sample, is the one
+//! the run without a dense trace takes (tested against the closed form from rest). Its
+//! `velocity_measured` column holds the last sample's measurement.
 
 use super::{Simulated, Simulation, Stop, StopReason, base_columns, base_row, sample_at};
 use crate::controller::{Controller, Trigger};
@@ -119,8 +123,55 @@ fn step(
     }
 }
 
+/// The end of a span for the dense trace: the time, the state and its derivative.
+struct SpanEnd<'a> {
+    t: f64,
+    x: &'a [f64],
+    dx: &'a [f64],
+}
+
+/// Rows of the dense trace strictly inside a span longer than `spacing`, at most
+/// `spacing` apart, from the cubic Hermite interpolant of its two ends' states and
+/// derivatives (the plant's right-hand side under the held command): an error of at most
+/// `h⁴/384 · max|x⁗|` over a span of `h`, of order 1e-6 rad/s for `rep-fig2`'s rotor in
+/// its 10 ms spans at 1 rad/s, where the ripple between the samples it shows is 1e-2 to
+/// 1e-1 rad/s (the speed-range table's maximum between the samples agrees with a trace
+/// ten times denser to 1.4e-5 and 1.3e-4 relative at 3 and 10 rad/s; tested there).
+#[allow(clippy::too_many_arguments)]
+fn interior_rows(
+    dense: &mut TimeResponse,
+    plant: &dyn Plant,
+    reference: &Reference,
+    u: f64,
+    measured: &crate::sensor::Measured,
+    a: &SpanEnd<'_>,
+    b: &SpanEnd<'_>,
+    spacing: f64,
+    state: &mut [f64],
+) {
+    let h = b.t - a.t;
+    if h.is_nan() || h <= spacing {
+        return;
+    }
+    let m = (h / spacing).ceil();
+    let kind = plant.kind();
+    for j in 1..m as usize {
+        let s = j as f64 / m;
+        let (s2, s3) = (s * s, s * s * s);
+        let (h00, h10) = (2.0 * s3 - 3.0 * s2 + 1.0, s3 - 2.0 * s2 + s);
+        let (h01, h11) = (3.0 * s2 - 2.0 * s3, s3 - s2);
+        for (i, xi) in state.iter_mut().enumerate() {
+            *xi = h00 * a.x[i] + h10 * h * a.dx[i] + h01 * b.x[i] + h11 * h * b.dx[i];
+        }
+        let t = a.t + s * h;
+        let signals = plant.signals(t, state);
+        dense.push(base_row(kind, t, &signals, reference.at(t).velocity, u, measured).as_slice());
+    }
+}
+
 /// Runs an angle-triggered compensator. `dense`, if given, receives the plant at every
-/// integration step.
+/// integration step, and between the ends of a span longer than `sample_time` at most
+/// `sample_time` apart (see [`interior_rows`]).
 pub(super) fn run<R: Record>(
     plant: &dyn Plant,
     reference: &Reference,
@@ -191,6 +242,9 @@ pub(super) fn run<R: Record>(
     let mut best_state = vec![0.0; n];
     let mut probe = vec![0.0; n];
     let mut dx = vec![0.0; n];
+    // The derivative at a span's end and an interpolated state, for the dense trace only.
+    let mut dx_end = vec![0.0; n];
+    let mut between = vec![0.0; n];
     let mut row = vec![0.0; base.len() + telemetry_len];
     let limit = sim.divergence_threshold;
     let end = sim.duration;
@@ -333,6 +387,30 @@ pub(super) fn run<R: Record>(
                         t = t0 + s_best;
                     }
                 }
+                if let Some(d) = dense.as_deref_mut()
+                    && t - t0 > sim.sample_time
+                {
+                    plant.derivatives(t, &x, u, &mut dx_end);
+                    interior_rows(
+                        d,
+                        plant,
+                        reference,
+                        u,
+                        &measured,
+                        &SpanEnd {
+                            t: t0,
+                            x: &start,
+                            dx: &dx,
+                        },
+                        &SpanEnd {
+                            t,
+                            x: &x,
+                            dx: &dx_end,
+                        },
+                        sim.sample_time,
+                        &mut between,
+                    );
+                }
                 break Leg::Sample;
             }
             v = velocity;
@@ -349,6 +427,31 @@ pub(super) fn run<R: Record>(
                 });
             }
             if let Some(d) = dense.as_deref_mut() {
+                if t - t0 > sim.sample_time {
+                    match solver.derivative_at_end(t) {
+                        Some(f1) => dx_end.copy_from_slice(f1),
+                        None => plant.derivatives(t, &x, u, &mut dx_end),
+                    }
+                    interior_rows(
+                        d,
+                        plant,
+                        reference,
+                        u,
+                        &measured,
+                        &SpanEnd {
+                            t: t0,
+                            x: &start,
+                            dx: &dx,
+                        },
+                        &SpanEnd {
+                            t,
+                            x: &x,
+                            dx: &dx_end,
+                        },
+                        sim.sample_time,
+                        &mut between,
+                    );
+                }
                 let s1 = plant.signals(t, &x);
                 d.push(base_row(kind, t, &s1, reference.at(t).velocity, u, &measured).as_slice());
             }
@@ -538,6 +641,57 @@ mod tests {
             stop.t,
             t[2]
         );
+    }
+
+    /// Spans longer than `sample_time` (`max_step` above it) get interpolated rows: from
+    /// rest under a constant command the speed is `w∞ (1 − e^{−10 t})`, and every dense row
+    /// is within the cubic Hermite bound `h⁴/384 · max|v⁗|` (`v⁗ ≤ 10⁴ w∞`) of it, while
+    /// the rows at the samples are those of the run without a dense trace.
+    #[test]
+    fn long_spans_are_filled_by_their_hermite_interpolant() {
+        let w_inf = 5.0;
+        let s = Simulation {
+            duration: 2.0,
+            sample_time: 1e-3,
+            integrator: Integrator::DormandPrince {
+                rtol: 1e-12,
+                atol: 1e-13,
+                max_step: 0.02,
+            },
+            divergence_threshold: 1e9,
+        };
+        let reference = Reference::Constant { value: 0.0 };
+        let plain = simulate(
+            &rotor(0.0),
+            &reference,
+            SensorConfig::default(),
+            &mut Hold(w_inf),
+            &s,
+        );
+        let (r, dense) = simulate_dense(
+            &rotor(0.0),
+            &reference,
+            SensorConfig::default(),
+            &mut Hold(w_inf),
+            &s,
+        );
+        let dense = dense.expect("angle-triggered");
+        assert_eq!(r.trace.column("velocity"), plain.trace.column("velocity"));
+        assert_eq!(r.trace.t(), plain.trace.t());
+        let (t, v) = (dense.t(), dense.column("velocity").unwrap());
+        assert!(
+            t.windows(2)
+                .all(|w| w[1] > w[0] && w[1] - w[0] <= 1e-3 + 1e-12)
+        );
+        // Spans of up to 20 ms (τ̂/10 at 0.87 rad/s and below): the interpolant's bound.
+        let bound = 0.02f64.powi(4) / 384.0 * 1e4 * w_inf + 1e-9;
+        let worst = t
+            .iter()
+            .zip(v)
+            .map(|(t, v)| (v - w_inf * (1.0 - (-10.0 * t).exp())).abs())
+            .fold(0.0, f64::max);
+        assert!(worst <= bound, "{worst:e} against {bound:e}");
+        assert!(dense.len() > 1900, "{} rows in 2 s", dense.len());
     }
 
     #[test]
