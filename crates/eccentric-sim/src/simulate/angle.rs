@@ -123,13 +123,6 @@ fn step(
     }
 }
 
-/// The end of a span for the dense trace: the time, the state and its derivative.
-struct SpanEnd<'a> {
-    t: f64,
-    x: &'a [f64],
-    dx: &'a [f64],
-}
-
 /// Rows of the dense trace strictly inside a span longer than `spacing`, at most
 /// `spacing` apart, from the cubic Hermite interpolant of its two ends' states and
 /// derivatives (the plant's right-hand side under the held command): an error of at most
@@ -137,41 +130,58 @@ struct SpanEnd<'a> {
 /// its 10 ms spans at 1 rad/s, where the ripple between the samples it shows is 1e-2 to
 /// 1e-1 rad/s (the speed-range table's maximum between the samples agrees with a trace
 /// ten times denser to 1.4e-5 and 1.3e-4 relative at 3 and 10 rad/s; tested there).
-#[allow(clippy::too_many_arguments)]
-fn interior_rows(
-    dense: &mut TimeResponse,
-    plant: &dyn Plant,
-    reference: &Reference,
-    u: f64,
-    measured: &crate::sensor::Measured,
-    a: &SpanEnd<'_>,
-    b: &SpanEnd<'_>,
+struct SpanFill<'a> {
+    plant: &'a dyn Plant,
+    reference: &'a Reference,
     spacing: f64,
-    state: &mut [f64],
-) {
-    let h = b.t - a.t;
-    if h.is_nan() || h <= spacing {
-        return;
-    }
-    let m = (h / spacing).ceil();
-    let kind = plant.kind();
-    for j in 1..m as usize {
-        let s = j as f64 / m;
-        let (s2, s3) = (s * s, s * s * s);
-        let (h00, h10) = (2.0 * s3 - 3.0 * s2 + 1.0, s3 - 2.0 * s2 + s);
-        let (h01, h11) = (3.0 * s2 - 2.0 * s3, s3 - s2);
-        for (i, xi) in state.iter_mut().enumerate() {
-            *xi = h00 * a.x[i] + h10 * h * a.dx[i] + h01 * b.x[i] + h11 * h * b.dx[i];
+    /// The derivative at the span's end.
+    dx_end: Vec<f64>,
+    /// An interpolated state.
+    state: Vec<f64>,
+}
+
+impl SpanFill<'_> {
+    /// Fills the span from `(t0, x0)`, whose derivative is `dx0`, to `(t1, x1)` under the
+    /// held `u`; `known` is the derivative at `(t1, x1)` if the solver holds it.
+    #[allow(clippy::too_many_arguments)]
+    fn fill(
+        &mut self,
+        dense: &mut TimeResponse,
+        u: f64,
+        measured: &crate::sensor::Measured,
+        (t0, x0, dx0): (f64, &[f64], &[f64]),
+        (t1, x1): (f64, &[f64]),
+        known: Option<&[f64]>,
+    ) {
+        let h = t1 - t0;
+        if h.is_nan() || h <= self.spacing {
+            return;
         }
-        let t = a.t + s * h;
-        let signals = plant.signals(t, state);
-        dense.push(base_row(kind, t, &signals, reference.at(t).velocity, u, measured).as_slice());
+        match known {
+            Some(d) => self.dx_end.copy_from_slice(d),
+            None => self.plant.derivatives(t1, x1, u, &mut self.dx_end),
+        }
+        let m = (h / self.spacing).ceil();
+        let kind = self.plant.kind();
+        for j in 1..m as usize {
+            let s = j as f64 / m;
+            let (s2, s3) = (s * s, s * s * s);
+            let (h00, h10) = (2.0 * s3 - 3.0 * s2 + 1.0, s3 - 2.0 * s2 + s);
+            let (h01, h11) = (3.0 * s2 - 2.0 * s3, s3 - s2);
+            for (i, xi) in self.state.iter_mut().enumerate() {
+                *xi = h00 * x0[i] + h10 * h * dx0[i] + h01 * x1[i] + h11 * h * self.dx_end[i];
+            }
+            let t = t0 + s * h;
+            let signals = self.plant.signals(t, &self.state);
+            let r = self.reference.at(t).velocity;
+            dense.push(base_row(kind, t, &signals, r, u, measured).as_slice());
+        }
     }
 }
 
 /// Runs an angle-triggered compensator. `dense`, if given, receives the plant at every
 /// integration step, and between the ends of a span longer than `sample_time` at most
-/// `sample_time` apart (see [`interior_rows`]).
+/// `sample_time` apart (see [`SpanFill`]).
 pub(super) fn run<R: Record>(
     plant: &dyn Plant,
     reference: &Reference,
@@ -242,9 +252,13 @@ pub(super) fn run<R: Record>(
     let mut best_state = vec![0.0; n];
     let mut probe = vec![0.0; n];
     let mut dx = vec![0.0; n];
-    // The derivative at a span's end and an interpolated state, for the dense trace only.
-    let mut dx_end = vec![0.0; n];
-    let mut between = vec![0.0; n];
+    let mut fill = SpanFill {
+        plant,
+        reference,
+        spacing: sim.sample_time,
+        dx_end: vec![0.0; n],
+        state: vec![0.0; n],
+    };
     let mut row = vec![0.0; base.len() + telemetry_len];
     let limit = sim.divergence_threshold;
     let end = sim.duration;
@@ -387,29 +401,8 @@ pub(super) fn run<R: Record>(
                         t = t0 + s_best;
                     }
                 }
-                if let Some(d) = dense.as_deref_mut()
-                    && t - t0 > sim.sample_time
-                {
-                    plant.derivatives(t, &x, u, &mut dx_end);
-                    interior_rows(
-                        d,
-                        plant,
-                        reference,
-                        u,
-                        &measured,
-                        &SpanEnd {
-                            t: t0,
-                            x: &start,
-                            dx: &dx,
-                        },
-                        &SpanEnd {
-                            t,
-                            x: &x,
-                            dx: &dx_end,
-                        },
-                        sim.sample_time,
-                        &mut between,
-                    );
+                if let Some(d) = dense.as_deref_mut() {
+                    fill.fill(d, u, &measured, (t0, &start, &dx), (t, &x), None);
                 }
                 break Leg::Sample;
             }
@@ -427,31 +420,8 @@ pub(super) fn run<R: Record>(
                 });
             }
             if let Some(d) = dense.as_deref_mut() {
-                if t - t0 > sim.sample_time {
-                    match solver.derivative_at_end(t) {
-                        Some(f1) => dx_end.copy_from_slice(f1),
-                        None => plant.derivatives(t, &x, u, &mut dx_end),
-                    }
-                    interior_rows(
-                        d,
-                        plant,
-                        reference,
-                        u,
-                        &measured,
-                        &SpanEnd {
-                            t: t0,
-                            x: &start,
-                            dx: &dx,
-                        },
-                        &SpanEnd {
-                            t,
-                            x: &x,
-                            dx: &dx_end,
-                        },
-                        sim.sample_time,
-                        &mut between,
-                    );
-                }
+                let known = solver.derivative_at_end(t);
+                fill.fill(d, u, &measured, (t0, &start, &dx), (t, &x), known);
                 let s1 = plant.signals(t, &x);
                 d.push(base_row(kind, t, &s1, reference.at(t).velocity, u, &measured).as_slice());
             }
