@@ -19,8 +19,9 @@
 //! the quadrant `k mod 4`. The constants are `π/2` split from its decimal expansion in
 //! exact rational arithmetic, the coefficients `±1/n!` rounded once. Beyond `|x| = 2²⁰`
 //! and for a non-finite `x` the library's `sin_cos` is used; `±0` gives `(±0, 1)`, the
-//! library's values, with the sign kept. Of the crates, `libm`'s `sincos` (a port of musl's) was measured:
-//! 127 instructions a call in `rep-fig5`, 1 % of that run saved, against this one's 4 %.
+//! library's values, with the sign kept. Of the crates, `libm`'s `sincos` (a port of
+//! musl's) was measured: 127 instructions a call in `rep-fig5`, 1 % of that run saved,
+//! against this one's 4 %.
 //!
 //! **Accuracy.** Within 1.2·10⁻¹⁶ (a unit in the last place of a value near 1) of the
 //! library's values, which are within about half a unit of the truth, for `|x| ≤ 10⁴`

@@ -315,7 +315,7 @@ pub(super) fn run<R: Record>(
             let h = h.clamp(1e-4 * sim.sample_time, span_max);
             // A stall is declared at exactly `stall_timeout` after the last sample, not at
             // the end of whichever span first passes it (spans are up to `max_step` long).
-            let t1 = if t + h >= end { end } else { t + h }.min(t_stall);
+            let t1 = (t + h).min(end).min(t_stall);
             let h = t1 - t;
             start.copy_from_slice(&x);
             let t0 = t;
