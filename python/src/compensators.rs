@@ -43,8 +43,9 @@ use eccentric::repetitive::{
 use eccentric::{
     AfcInput, Compensator, Measurement, Mode, Setpoint, Signal, Trigger, VelocityInput,
 };
-use eccentric_sim::controller::{AFC_MAX_ORDER, AfcForm, AfcSpec, Discretization, column};
-use eccentric_sim::lti::TransferFunction;
+use eccentric_design::afc::{AFC_MAX_ORDER, AfcForm, AfcSpec, Discretization};
+use eccentric_sim::controller::column;
+use eccentric_design::lti::TransferFunction;
 use pyo3::exceptions::{PyAttributeError, PyTypeError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;

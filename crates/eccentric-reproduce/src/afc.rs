@@ -8,10 +8,11 @@
 
 use crate::claim::{ClaimSpec, Criterion, Measurement, Observation};
 use crate::{Figure, Measured, Results, ScenarioResult, Section, draw_figure};
+use eccentric_design::afc::{AfcForm, AfcSpec, Discretization};
+use eccentric_design::lti::{Polynomial, TransferFunction};
 use eccentric_sim::afc_theory::ContinuousAfc;
-use eccentric_sim::controller::{AfcForm, AfcSpec, Discretization};
+use eccentric_sim::controller::build_afc;
 use eccentric_sim::disturbance::{Disturbance, FrequencyProfile};
-use eccentric_sim::lti::{Polynomial, TransferFunction};
 use eccentric_sim::metrics::rms;
 use eccentric_sim::ode::Integrator;
 use eccentric_sim::plant::{LtiPlant, Mass, TwoMassSpringDamper};
@@ -130,7 +131,7 @@ fn spec<'s>(s: &'s Scenario, name: &str) -> Measured<&'s AfcSpec> {
 
 /// Runs `spec` on the scenario's plant with `sim`.
 fn simulate_spec(s: &Scenario, spec: &AfcSpec, sim: &Simulation) -> Measured<Simulated> {
-    let mut c = spec.build().map_err(|e| e.to_string())?;
+    let mut c = build_afc(spec).map_err(|e| e.to_string())?;
     Ok(simulate(
         s.plant.plant(),
         &s.reference,

@@ -81,7 +81,7 @@ pub enum Criterion {
     /// [`Observation::Values`]; an open side is `±∞`. On [`Observation::Relative`] the
     /// bounds are fractions of the measured target: `low·|target| ≤ value ≤
     /// high·|target|` ("below 1 % of the open loop's"). The text is `rule` with `{low}`
-    /// and `{high}` where the bounds are printed (see [`fill`]): "between {low} and {high}
+    /// and `{high}` where the bounds are printed (see `fill`): "between {low} and {high}
     /// dB".
     InRange {
         /// The least value that holds.

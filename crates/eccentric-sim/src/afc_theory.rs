@@ -20,9 +20,9 @@
 //! (the paper's eq. (10)), so `‖θ − θ*‖` never increases (Lemma 1).
 
 use crate::disturbance::{Disturbance, FrequencyProfile, HarmonicSeries};
-use crate::lti::{LtiError, StateSpace, TransferFunction};
 use crate::ode::{DormandPrince, Rk4};
 use eccentric::afc::Algorithm;
+use eccentric_design::lti::{LtiError, StateSpace, TransferFunction};
 
 /// A dense matrix in row-major order, for allocation-free products in the inner loop.
 #[derive(Debug, Clone, PartialEq)]

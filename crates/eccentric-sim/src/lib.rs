@@ -7,7 +7,9 @@
 //! scenario -> plant + compensator -> simulate -> trace -> metrics / plots / report
 //! ```
 //!
-//! The simulator knows nothing of the command line; the `eccentric` binary is a thin
+//! The design tools (LTI systems, the AFC's sampled models, the repetitive controller's
+//! `K1` and `K2`) are the `eccentric-design` crate's: the scenario parser builds every
+//! compensator through them. The simulator knows nothing of the command line; the `eccentric` binary is a thin
 //! layer over [`scenario`] and [`output`]; the papers' claims are measured in the
 //! `eccentric-reproduce` crate.
 #![forbid(unsafe_code)]
@@ -16,10 +18,8 @@ pub mod aec_theory;
 pub mod afc_theory;
 pub mod calibration;
 pub mod controller;
-pub mod design;
 pub mod disturbance;
 pub mod identify;
-pub mod lti;
 pub mod machine;
 pub mod metrics;
 pub mod ode;

@@ -91,7 +91,7 @@ pub enum OdeError {
     /// A matrix exponential of the exact integrator is out of range.
     #[error(
         "the matrix exponential of A times the step (one-norm {norm:e}) is beyond the supported {max:e}: the step is too long for the plant's fastest mode",
-        max = crate::lti::MAX_EXPONENT_NORM
+        max = eccentric_design::lti::MAX_EXPONENT_NORM
     )]
     Exponential {
         /// One-norm of `A` times the step.

@@ -220,7 +220,7 @@ fn window_metrics(trace: &TimeResponse, start: f64, end: f64) -> Value {
     v
 }
 
-/// What [`error_orders`] says of a run that kept no trace: the order spectrum resamples
+/// What `error_orders` says of a run that kept no trace: the order spectrum resamples
 /// the error over the angle of the whole window, which a stream does not keep.
 pub const ORDERS_NEED_THE_TRACE: &str =
     "error_orders needs the whole trace: run with --trace all to compute it";

@@ -404,7 +404,7 @@ fn sampled_by_time<R: Record>(
 
 /// A run with the speed between samples: for a time-triggered compensator, each sample
 /// interval integrated in `pieces` equal parts with the plant's base columns recorded at
-/// each (see [`sampled_by_time`]; `pieces = 1` is the plain run); for an angle-triggered
+/// each (see `sampled_by_time`; `pieces = 1` is the plain run); for an angle-triggered
 /// one, at every integration step (as [`simulate_dense`]). The dense trace holds the
 /// samples' rows too.
 pub fn simulate_between(

@@ -1,8 +1,9 @@
 //! The AFC of Guo & Bodson in the sampled-data loop, on the paper's scenarios: reduced
 //! versions of the claims `eccentric reproduce` reports.
 
+use eccentric_design::afc::{AfcForm, AfcSpec, Discretization};
 use eccentric_sim::afc_theory::ContinuousAfc;
-use eccentric_sim::controller::{AfcForm, AfcSpec, Discretization};
+use eccentric_sim::controller::build_afc;
 use eccentric_sim::metrics::rms;
 use eccentric_sim::ode::Integrator;
 use eccentric_sim::scenario::{ControllerKind, PlantSpec, Scenario};
@@ -22,7 +23,7 @@ fn spec(s: &Scenario, name: &str) -> AfcSpec {
 }
 
 fn run_spec(s: &Scenario, spec: &AfcSpec, sim: &Simulation) -> Simulated {
-    let mut c = spec.build().unwrap();
+    let mut c = build_afc(spec).unwrap();
     simulate(s.plant.plant(), &s.reference, s.sensor, &mut c, sim)
 }
 

@@ -19,7 +19,8 @@ use eccentric::friction::{FrictionCompensated, FrictionCompensatedState};
 use eccentric::pi::PiState;
 use eccentric::repetitive::RepetitiveState;
 use eccentric::{Plausibility, PlausibilityParams};
-use eccentric_sim::controller::{Adapted, Controller, Sample, SampledAfc, Trigger};
+use eccentric_design::afc::SampledAfc;
+use eccentric_sim::controller::{Adapted, Controller, Sample, Trigger, afc_controller};
 use eccentric_sim::scenario::{ControllerKind, Scenario};
 use eccentric_sim::simulate::simulate;
 use eccentric_sim::trace::ColumnSpec;
@@ -164,15 +165,14 @@ fn robust(kind: &ControllerKind, p: Plausibility<f64>) -> Box<dyn Controller> {
             ),
             _ => unreachable!("the shipped feedforwards wrap a PI or an AEC"),
         },
-        ControllerKind::Afc { sampled, .. } => SampledAfc {
+        ControllerKind::Afc { sampled, .. } => afc_controller(&SampledAfc {
             config: sampled
                 .config
                 .with_plausibility(p)
                 .with_theta_bound(1e3)
                 .unwrap(),
             ..(**sampled).clone()
-        }
-        .controller(),
+        }),
         ControllerKind::Repetitive {
             config,
             stall_timeout,

@@ -9,7 +9,7 @@ use eccentric_sim::controller::Adapted;
 
 /// The core's repetitive compensator over a `Vec` buffer, in the generic adapter.
 type RepetitiveController = Adapted<RepetitiveConfig<f64, Vec<f64>>>;
-use eccentric_sim::design::k1::{ControlPenalty, design_k1};
+use eccentric_design::repetitive::k1::{ControlPenalty, design_k1};
 use eccentric_sim::disturbance::{Disturbance, HarmonicSeries};
 use eccentric_sim::ode::Integrator;
 use eccentric_sim::plant::FirstOrderRotor;

@@ -39,9 +39,9 @@
 //!
 //! [`Algorithm::Gradient`]: the plain filtered-regressor gradient `dθ/dt = −g w_F y`,
 //! the comparison of the paper's Fig. 11. The paper calls it the "pseudo-gradient
-//! algorithm of [4]" without printing it, and [4] is not available to us; this is the
+//! algorithm of \[4\]" without printing it, and \[4\] is not available to us; this is the
 //! gradient of `y²/2` in which `∂y/∂θ` is replaced by the filtered regressor, our reading
-//! of "pseudo", not necessarily [4]'s algorithm letter for letter
+//! of "pseudo", not necessarily \[4\]'s algorithm letter for letter
 //! (`docs/errata.md#afc-4`). It differs from the augmented error law only in adapting on
 //! `y` rather than `e_a`: it ignores that `θ` moves, and is unstable at high gain on a plant
 //! that is not strictly positive real, such as the two-mass system of eq. (18).

@@ -71,7 +71,7 @@
 //!
 //! ### The linear design it is compared with
 //!
-//! The paper's reference [1] linearises the position-domain model at one standard speed
+//! The paper's reference \[1\] linearises the position-domain model at one standard speed
 //! `ω0`: about the equilibrium `u = ω = ω0` the model (4) linearises to the ordinary
 //! zero-order-hold model with the fixed interval `τ0 = Δθ/ω0`. [`InnerLoop::Linear`] is
 //! that design in the paper's two-loop form: (7) with the factors frozen at `τ0`, followed

@@ -4,14 +4,14 @@
 //! The compensators themselves live in the `no_std` core crate and know nothing of the
 //! simulator. One generic adapter, [`Adapted`], runs any of them through the core's
 //! [`eccentric::Compensator`] trait, exactly as firmware calls them: the laboratory tests
-//! what ships. [`AfcSpec`] builds the AFC's sampled models from its continuous-time
-//! description and wraps the resulting core configuration in that adapter.
+//! what ships. [`build_afc`] takes the AFC's sampled models and core configuration from
+//! the design crate (`eccentric_design::afc::AfcSpec`) and wraps them in that adapter.
 
 mod adapted;
 mod afc;
 
 pub use adapted::{Adapted, CoreTrigger, DEFAULT_STALL_TIMEOUT, FromSample, column, columns};
-pub use afc::{AFC_MAX_ORDER, AfcForm, AfcSpec, AfcSpecError, Discretization, SampledAfc};
+pub use afc::{afc_controller, build_afc};
 
 use crate::trace::ColumnSpec;
 use eccentric::{Measurement, Setpoint};

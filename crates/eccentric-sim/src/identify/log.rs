@@ -3,7 +3,7 @@
 //! A header row names the columns; fields are separated by commas with optional spaces;
 //! lines starting with `#` are comments. Columns are picked by name. The file is read
 //! once, in order, and never held in memory: each selected row goes straight to the
-//! [`Accumulator`](super::samples::Accumulator) of its selection.
+//! [`super::samples::Accumulator`] of its selection.
 //!
 //! * Position in rad, unwrapped or wrapped (a jump of more than π between two rows is
 //!   taken as a wrap and removed), or in encoder counts with `counts_per_rev` (the

@@ -150,8 +150,8 @@ impl LinearExact {
         // The holds' exponential, with its bound on the norm and its finite check.
         let exp = |tau: f64| {
             let m = &a_matrix * tau;
-            crate::lti::expm(&m).map_err(|_| OdeError::Exponential {
-                norm: crate::lti::one_norm(&m),
+            eccentric_design::lti::expm(&m).map_err(|_| OdeError::Exponential {
+                norm: eccentric_design::lti::one_norm(&m),
             })
         };
         let row_major = |m: &DMatrix<f64>, scale: f64, out: &mut [f64]| {

@@ -20,7 +20,7 @@
 
 use super::{Plant, PlantKind, PlantSignals};
 use crate::disturbance::Disturbance;
-use crate::lti::{LtiError, StateSpace, TransferFunction};
+use eccentric_design::lti::{LtiError, StateSpace, TransferFunction};
 use nalgebra::DMatrix;
 
 /// A continuous LTI plant with inputs `[u, d]` and output `y`.
@@ -341,8 +341,9 @@ mod tests {
             "{p}"
         );
         // The printed factors, to their printed precision.
-        let printed = crate::lti::Polynomial::new(&[1.0, 0.382, 38.2])
-            .mul(&crate::lti::Polynomial::new(&[1.0, 2.618, 261.8]));
+        let printed = eccentric_design::lti::Polynomial::new(&[1.0, 0.382, 38.2]).mul(
+            &eccentric_design::lti::Polynomial::new(&[1.0, 2.618, 261.8]),
+        );
         assert!(
             close(p.den().coefficients(), printed.coefficients(), 1e-4),
             "{printed}"

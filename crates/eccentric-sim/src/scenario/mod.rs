@@ -15,9 +15,7 @@ mod source;
 pub use source::{Document, FieldPath, ScenarioError, Segment, line_column};
 
 use crate::calibration::setup::{PreparedTable, TableSource};
-use crate::controller::{Adapted, AfcSpec, Controller, OpenLoop, SampledAfc};
-use crate::design::k1::K1Design;
-use crate::design::k2::{K2Design, Weight};
+use crate::controller::{Adapted, Controller, OpenLoop, afc_controller};
 use crate::machine::MachineRotor;
 use crate::metrics::streaming::{Rows, Streamed};
 use crate::plant::{
@@ -37,6 +35,9 @@ use eccentric::harmonic_afc::{HarmonicAfcConfig, HarmonicAfcState};
 use eccentric::lookup_table::{LookupTableConfig, LookupTableState};
 use eccentric::pi::{PiConfig, PiState};
 use eccentric::repetitive::{RepetitiveConfig, RepetitiveState};
+use eccentric_design::afc::{AfcSpec, SampledAfc};
+use eccentric_design::repetitive::k1::K1Design;
+use eccentric_design::repetitive::k2::{K2Design, Weight};
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 
@@ -92,7 +93,7 @@ pub enum LtiModel {
     /// The two-mass-spring-damper of the AFC paper's Fig. 8.
     TwoMass(TwoMassSpringDamper),
     /// `y = G(s)[u + d]`.
-    TransferFunction(crate::lti::TransferFunction),
+    TransferFunction(eccentric_design::lti::TransferFunction),
 }
 
 impl PlantSpec {
@@ -297,7 +298,7 @@ impl ControllerKind {
                     _ => unreachable!("{CHECKED}: only around an AEC or a PI"),
                 }
             }
-            ControllerKind::Afc { sampled, .. } => sampled.controller(),
+            ControllerKind::Afc { sampled, .. } => afc_controller(sampled),
             ControllerKind::Repetitive {
                 config,
                 stall_timeout,

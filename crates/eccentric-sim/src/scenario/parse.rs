@@ -254,13 +254,14 @@ pub(super) fn scenario(doc: &Document<'_>, origin: &Path) -> Result<Scenario, Sc
         // The one-norm of A L, the largest exponential the step computes.
         let n = plant.plant().order();
         let step = simulation.sample_time / f64::from(substeps.max(1));
-        let norm = crate::lti::one_norm(&nalgebra::DMatrix::from_row_slice(n, n, a)) * step;
-        if norm > crate::lti::MAX_EXPONENT_NORM {
+        let norm =
+            eccentric_design::lti::one_norm(&nalgebra::DMatrix::from_row_slice(n, n, a)) * step;
+        if norm > eccentric_design::lti::MAX_EXPONENT_NORM {
             return Err(doc.error(
                 &at,
                 format!(
                     "the step's matrix exponential, of A times sample_time/substeps (one-norm {norm:e}), is beyond the supported {:e}: more substeps, or another integrator",
-                    crate::lti::MAX_EXPONENT_NORM
+                    eccentric_design::lti::MAX_EXPONENT_NORM
                 ),
             ));
         }

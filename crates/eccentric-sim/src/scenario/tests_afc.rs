@@ -1,10 +1,10 @@
 //! Scenario validation for LTI plants, time-domain disturbances and the AFC.
 
 use super::*;
-use crate::controller::{AfcForm, Discretization};
 use crate::disturbance::{Disturbance, FrequencyProfile};
 use crate::plant::{Mass, TwoMassOutput};
 use eccentric::afc::Algorithm;
+use eccentric_design::afc::{AfcForm, Discretization};
 
 const BASE: &str = r#"name = "afc-test"
 

@@ -2,7 +2,7 @@
 //! values, optionally repeated over noise seeds, one row of metrics per run.
 //!
 //! A [`Grid`] is a scenario file and its [`Axis`]es (`--set controller.aec.gamma=1,2,5`:
-//! a field path and its values, see [`set`] and [`path`]) and, optionally, a number of
+//! a field path and its values, see [`set`] and `path`) and, optionally, a number of
 //! noise [`Seeds`]. Its points are numbered `0 … len − 1` in a fixed order: the first
 //! axis varies slowest, the seed fastest (nested loops in the order the axes are given).
 //! Each point is the scenario file with the point's values written into it (the rest of

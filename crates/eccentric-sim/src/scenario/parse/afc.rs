@@ -3,10 +3,10 @@
 
 use super::controller::{Controllers, SKIP};
 use super::lti::{LTI_PLANT_TYPES, tf_value};
-use crate::controller::{AfcForm, AfcSpec, AfcSpecError, Discretization};
 use crate::scenario::source::{FieldPath, ScenarioError};
 use crate::scenario::{ControllerKind, PlantSpec};
 use eccentric::afc::Algorithm;
+use eccentric_design::afc::{AfcForm, AfcSpec, AfcSpecError, Discretization};
 use serde::Deserialize;
 use toml::Spanned;
 use toml::de::DeValue;

@@ -3,11 +3,11 @@
 
 use super::Check;
 use crate::disturbance::Disturbance;
-use crate::lti::TransferFunction;
 use crate::plant::{LtiPlant, Mass, TwoMassOutput, TwoMassSpringDamper};
 use crate::reference::Reference;
 use crate::scenario::source::{Document, FieldPath, ScenarioError};
 use crate::scenario::{LtiModel, PlantSpec};
+use eccentric_design::lti::TransferFunction;
 use serde::Deserialize;
 use toml::Spanned;
 use toml::de::DeValue;

@@ -5,13 +5,13 @@ use super::EmptyRaw;
 use super::controller::{Controllers, SKIP as CONTROLLER_SKIP};
 use super::defaults::one;
 use super::{Dispatch, dispatch};
-use crate::design::k1::{ControlPenalty, K1Design, design_k1};
-use crate::design::k2::{K2Design, Weight, design_k2};
 use crate::scenario::source::{Document, FieldPath, ScenarioError};
 use crate::scenario::{ControllerKind, PlantSpec, RepetitiveDesign};
 use eccentric::repetitive::{
     FirstOrderModel, InnerLoop, IntervalModel, RepetitiveConfig, RepetitiveParams,
 };
+use eccentric_design::repetitive::k1::{ControlPenalty, K1Design, design_k1};
+use eccentric_design::repetitive::k2::{K2Design, Weight, design_k2};
 use serde::Deserialize;
 use toml::Spanned;
 use toml::de::DeValue;
@@ -295,8 +295,8 @@ pub(super) fn parse(
             }
             let d = design_k2(&w, order, grid).map_err(|e| {
                 let field = match &e {
-                    crate::design::DesignError::Invalid { field, .. } => *field,
-                    crate::design::DesignError::Solver(_) => "weight",
+                    eccentric_design::repetitive::DesignError::Invalid { field, .. } => *field,
+                    eccentric_design::repetitive::DesignError::Solver(_) => "weight",
                 };
                 doc.error(&key(field), e.to_string())
             })?;

@@ -1,16 +1,16 @@
 #!/usr/bin/env python3
-"""Golden values for the LTI toolkit (crates/eccentric-sim/src/lti), from mpmath.
+"""Golden values for the LTI toolkit (crates/eccentric-design/src/lti), from mpmath.
 
 How it was run (mpmath 1.4.1, CPython 3.11; only mpmath and the standard library):
 
     python3 -m venv /tmp/lti-venv
     /tmp/lti-venv/bin/pip install mpmath==1.4.1
-    /tmp/lti-venv/bin/python crates/eccentric-sim/tests/golden/lti_golden.py \
-        > crates/eccentric-sim/tests/golden/lti_golden.json
+    /tmp/lti-venv/bin/python crates/eccentric-design/tests/golden/lti_golden.py \
+        > crates/eccentric-design/tests/golden/lti_golden.json
 
 The output is deterministic (random.Random with a fixed seed; Python floats are IEEE
 doubles, so every input below is the same double the Rust test builds). The test
-that reads it, crates/eccentric-sim/tests/lti_golden.rs, does not need Python.
+that reads it, crates/eccentric-design/tests/lti_golden.rs, does not need Python.
 
 Every reference value is computed at 60 significant digits from the *double* inputs
 (the coefficients and matrices as stored in the JSON), then rounded to the nearest
@@ -828,7 +828,7 @@ def main():
     tfs = [tf_reference(c) for c in tf_cases()]
     sss = [ss_reference(c) for c in ss_cases()]
     doc = {
-        "generator": "crates/eccentric-sim/tests/golden/lti_golden.py",
+        "generator": "crates/eccentric-design/tests/golden/lti_golden.py",
         "mpmath": mp.__version__,
         "digits": mp.mp.dps,
         "marginal_tolerance": TAU,

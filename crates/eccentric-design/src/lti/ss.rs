@@ -278,7 +278,7 @@ impl StateSpace {
 pub const MAX_EXPONENT_NORM: f64 = 1e25;
 
 /// The largest column sum of `|M|`, the norm [`MAX_EXPONENT_NORM`] bounds.
-pub(crate) fn one_norm(m: &DMatrix<f64>) -> f64 {
+pub fn one_norm(m: &DMatrix<f64>) -> f64 {
     (0..m.ncols())
         .map(|j| m.column(j).iter().map(|v| v.abs()).sum::<f64>())
         .fold(0.0, f64::max)
@@ -286,7 +286,7 @@ pub(crate) fn one_norm(m: &DMatrix<f64>) -> f64 {
 
 /// `e^M` (nalgebra's Padé scaling and squaring), with the norm checked beforehand and
 /// the result checked finite.
-pub(crate) fn expm(m: &DMatrix<f64>) -> Result<DMatrix<f64>, LtiError> {
+pub fn expm(m: &DMatrix<f64>) -> Result<DMatrix<f64>, LtiError> {
     let norm = one_norm(m);
     if norm.is_nan() || norm > MAX_EXPONENT_NORM {
         return Err(LtiError::OutOfRange(format!(

@@ -39,7 +39,7 @@
 //!
 //! ```
 //! use eccentric::afc::{AfcConfig, AfcParams, Algorithm};
-//! use eccentric_sim::lti::TransferFunction;
+//! use eccentric_design::lti::TransferFunction;
 //!
 //! // Eq. (18) of Guo & Bodson, sampled at 1 ms.
 //! let p = TransferFunction::new(&[1.0, 2.0, 200.0, 0.0, 0.0], &[1.0, 3.0, 301.0, 200.0, 10000.0])?;
@@ -73,7 +73,7 @@ pub use discrete::DiscreteStateSpace;
 pub use eig::eigenvalues;
 pub use poly::Polynomial;
 pub use ss::{MAX_EXPONENT_NORM, StateSpace};
-pub(crate) use ss::{expm, one_norm};
+pub use ss::{expm, one_norm};
 pub use stability::{MARGINAL_TOLERANCE, Stability};
 pub use tf::TransferFunction;
 

@@ -180,7 +180,7 @@ fn sup_on_grid(weight: &Weight, k2: &[f64], points: usize) -> f64 {
 }
 
 /// How many distinct designs [`design_k2`] remembers.
-const REMEMBERED: usize = 32;
+pub const REMEMBERED: usize = 32;
 
 /// A design's inputs and its result, computed once.
 type Remembered = (

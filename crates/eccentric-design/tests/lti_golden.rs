@@ -9,7 +9,7 @@
 //! quantity; a root of multiplicity `m` to `C · u^{1/m} · condition`. Backward errors need no reference and are checked
 //! absolutely. Run with `--nocapture` to see the worst ratio of each check.
 
-use eccentric_sim::lti::{
+use eccentric_design::lti::{
     DiscreteStateSpace, LtiError, Polynomial, Stability, StateSpace, TransferFunction,
 };
 use nalgebra::{Complex, DMatrix};
@@ -298,7 +298,7 @@ fn verdict(s: &Stability) -> &'static str {
 fn the_golden_file_uses_the_toolkit_tolerance() {
     assert_eq!(
         golden().marginal_tolerance,
-        eccentric_sim::lti::MARGINAL_TOLERANCE
+        eccentric_design::lti::MARGINAL_TOLERANCE
     );
 }
 
