@@ -26,6 +26,7 @@ use rayon::prelude::*;
 use std::f64::consts::TAU;
 use std::fmt::Write as _;
 use std::ops::Range;
+use std::sync::{Arc, Mutex, OnceLock, PoisonError};
 
 const FIG2: &str = "rep-fig2";
 const FIG3: &str = "rep-fig3";
@@ -464,6 +465,38 @@ pub(crate) fn cell(
         first_rev,
         from_rest,
         from_rest_stop: rest.stop.as_ref().map(|s| s.reason.clone()),
+    }
+}
+
+/// The values of a pure function of a fraction, each computed once though asked for from
+/// several threads: a thread that asks for a value being computed waits for it.
+struct Memo<T> {
+    cells: Mutex<Vec<(u64, Arc<OnceLock<T>>)>>,
+}
+
+impl<T> Default for Memo<T> {
+    fn default() -> Self {
+        Memo {
+            cells: Mutex::new(Vec::new()),
+        }
+    }
+}
+
+impl<T: Clone> Memo<T> {
+    /// `f(x)`, computed on the first call for `x` (by its bits).
+    fn get(&self, x: f64, f: impl FnOnce(f64) -> T) -> T {
+        let cell = {
+            let mut cells = self.cells.lock().unwrap_or_else(PoisonError::into_inner);
+            match cells.iter().find(|(k, _)| *k == x.to_bits()) {
+                Some((_, cell)) => Arc::clone(cell),
+                None => {
+                    let cell = Arc::new(OnceLock::new());
+                    cells.push((x.to_bits(), Arc::clone(&cell)));
+                    cell
+                }
+            }
+        };
+        cell.get_or_init(|| f(x)).clone()
     }
 }
 
@@ -1876,7 +1909,9 @@ fn fig5_claims(ctx: &mut Ctx<'_>) {
     // trough and tracking again by the end of the run with no timeout (the limit of the
     // stall rule as its timeout grows), and a reversal alone ending the run (assumption A3
     // read literally, under which a rotor that stops short of the next sample survives).
-    let no_timeout = |scale: f64| -> Simulated {
+    // The run with no timeout, reduced to what the two rules read of it: whether the
+    // rotor tracks again by the end, and whether it reversed.
+    let no_timeout = |scale: f64| -> (bool, bool) {
         let mut p = plant.clone();
         p.input_disturbance = switched_at(&plant.input_disturbance, t_on, scale);
         let mut spec = spec.clone();
@@ -1884,23 +1919,31 @@ fn fig5_claims(ctx: &mut Ctx<'_>) {
             *stall_timeout = f64::INFINITY;
         }
         let mut c = spec.kind.build();
-        simulate(&p, &s.reference, s.sensor, c.as_mut(), &s.simulation)
-    };
-    let tracks_again = |r: &Simulated| {
-        r.stop.is_none()
+        let r = simulate(&p, &s.reference, s.sensor, c.as_mut(), &s.simulation);
+        let tracks_again = r.stop.is_none()
             && r.trace
                 .column("error")
                 .and_then(|e| e.last())
-                .is_some_and(|e| e.abs() < REJECTED * w)
-    };
-    type Rule<'a> = &'a (dyn Fn(f64) -> bool + Sync);
-    let stall_rule = |x: f64| run_scaled(x).stop.is_none();
-    let through_rule = |x: f64| tracks_again(&no_timeout(x));
-    let reversal_rule = |x: f64| {
-        !no_timeout(x)
+                .is_some_and(|e| e.abs() < REJECTED * w);
+        let reversed = r
             .stop
-            .is_some_and(|st| matches!(st.reason, StopReason::Reversed { .. }))
+            .is_some_and(|st| matches!(st.reason, StopReason::Reversed { .. }));
+        (tracks_again, reversed)
     };
+    // The through and reversal rules bisect the same runs until their answers part (1,
+    // 1/2, 3/4, … : most of their steps), and the stall rule's last survived run is the
+    // one the figure shows: each run is made once.
+    let with_timeout: Memo<Arc<Simulated>> = Memo::default();
+    let without: Memo<(bool, bool)> = Memo::default();
+    type Rule<'a> = &'a (dyn Fn(f64) -> bool + Sync);
+    let stall_rule = |x: f64| {
+        with_timeout
+            .get(x, |x| Arc::new(run_scaled(x)))
+            .stop
+            .is_none()
+    };
+    let through_rule = |x: f64| without.get(x, no_timeout).0;
+    let reversal_rule = |x: f64| !without.get(x, no_timeout).1;
     let rules: [Rule<'_>; 3] = [&stall_rule, &through_rule, &reversal_rule];
     let fractions: Vec<f64> = rules
         .par_iter()
@@ -1911,7 +1954,7 @@ fn fig5_claims(ctx: &mut Ctx<'_>) {
         ControllerKind::Repetitive { stall_timeout, .. } => *stall_timeout,
         _ => f64::NAN,
     };
-    let at_lo = run_scaled(lo);
+    let at_lo = with_timeout.get(lo, |x| Arc::new(run_scaled(x)));
     let rejected_lo = {
         let tr = &at_lo.trace;
         let e = tr.column("error").unwrap_or(&[]);
@@ -2556,6 +2599,28 @@ fn table_claims(ctx: &mut Ctx<'_>) {
 mod tests {
     use super::*;
     use std::path::Path;
+    use std::sync::atomic::{AtomicUsize, Ordering};
+
+    /// Asked for from the pool's threads at once, each fraction is computed once, and
+    /// every caller gets its value.
+    #[test]
+    fn a_remembered_fraction_is_computed_once_however_many_threads_ask() {
+        let memo: Memo<f64> = Memo::default();
+        let calls = AtomicUsize::new(0);
+        let xs = [1.0, 0.5, 0.75, 0.5, 1.0, 0.625, 0.75, 0.5, 1.0, 0.625];
+        let got: Vec<f64> = xs
+            .par_iter()
+            .map(|&x| {
+                memo.get(x, |x| {
+                    calls.fetch_add(1, Ordering::SeqCst);
+                    std::thread::sleep(std::time::Duration::from_millis(5));
+                    2.0 * x
+                })
+            })
+            .collect();
+        assert_eq!(got, xs.map(|x| 2.0 * x));
+        assert_eq!(calls.load(Ordering::SeqCst), 4);
+    }
 
     fn scenario(name: &str) -> Scenario {
         Scenario::from_file(
