@@ -185,6 +185,17 @@ const DOPRI_SATURATED_BELOW: f64 = 1e-4;
 /// [`controller_factor`]'s shortcut for ETDRK4's third-order estimate (`p = 1/4`).
 const ETDRK4_SATURATED_BELOW: f64 = 5e-4;
 
+/// Below this error the factor is at least 1: `0.9 err^(−1/5) ≥ 1` for every
+/// `err ≤ 0.9⁵ = 0.59049`, and 0.59 keeps a margin of 8·10⁻⁴ relative, far beyond
+/// `pow`'s rounding (tested). The last step of a span, cut short to end it, keeps the
+/// solver's step for the next span unless the factor is below 1, so there the power
+/// is taken only above this error: a span shorter than the solver's step (a sampled
+/// loop at 1 ms, the dense trace) ends every step that way, and `pow` was 3 % of
+/// `eccentric reproduce`'s time.
+const DOPRI_GROWS_BELOW: f64 = 0.59;
+/// The same for ETDRK4: `0.9 err^(−1/4) ≥ 1` for `err ≤ 0.9⁴ = 0.6561`.
+const ETDRK4_GROWS_BELOW: f64 = 0.656;
+
 /// `out = x + a · k`.
 fn axpy(out: &mut [f64], x: &[f64], a: f64, k: &[f64]) {
     for ((o, xi), ki) in out.iter_mut().zip(x).zip(k) {
@@ -445,7 +456,6 @@ impl DormandPrince {
                 self.fsal_valid = true;
                 continue;
             }
-            let factor = controller_factor(err, 0.2, DOPRI_SATURATED_BELOW);
             if err <= 1.0 {
                 self.fsal_time = t + C[6] * h;
                 t = if last { t1 } else { t + h };
@@ -455,13 +465,18 @@ impl DormandPrince {
                 k0[0].as_mut().copy_from_slice(rest[5].as_ref());
                 self.fsal_valid = true;
                 self.steps += 1;
-                if !last || factor < 1.0 {
-                    self.h = h * factor;
+                // A span's last step keeps the step it cut short unless the error asks
+                // for a smaller one, which it cannot below `DOPRI_GROWS_BELOW`.
+                if !last || err >= DOPRI_GROWS_BELOW {
+                    let factor = controller_factor(err, 0.2, DOPRI_SATURATED_BELOW);
+                    if !last || factor < 1.0 {
+                        self.h = h * factor;
+                    }
                 }
             } else {
                 self.rejected += 1;
                 self.fsal_valid = true;
-                self.h = h * factor;
+                self.h = h * controller_factor(err, 0.2, DOPRI_SATURATED_BELOW);
                 if self.h < self.min_step {
                     return Err(OdeError::StepTooSmall {
                         t,
@@ -679,7 +694,6 @@ impl ExponentialRk4 {
                 self.rejected += 1;
                 continue;
             }
-            let factor = controller_factor(err, 0.25, ETDRK4_SATURATED_BELOW);
             if err <= 1.0 {
                 // `stages` evaluated `fnext` at `t + h`.
                 self.f0_time = t + h;
@@ -688,12 +702,16 @@ impl ExponentialRk4 {
                 // The error estimate's evaluation is the next step's first stage.
                 self.f0.copy_from_slice(&self.fnext);
                 self.steps += 1;
-                if !last || factor < 1.0 {
-                    self.h = h * factor;
+                // As Dormand–Prince's: the factor is read only if it can shrink the step.
+                if !last || err >= ETDRK4_GROWS_BELOW {
+                    let factor = controller_factor(err, 0.25, ETDRK4_SATURATED_BELOW);
+                    if !last || factor < 1.0 {
+                        self.h = h * factor;
+                    }
                 }
             } else {
                 self.rejected += 1;
-                self.h = h * factor;
+                self.h = h * controller_factor(err, 0.25, ETDRK4_SATURATED_BELOW);
                 if self.h < self.min_step {
                     return Err(OdeError::StepTooSmall {
                         t,
@@ -1031,6 +1049,40 @@ mod tests {
             assert_eq!(formula(0.0), 5.0);
             // The threshold sits well inside the saturated range.
             assert!(0.9 * (1.5 * below).powf(-p) > 5.0);
+        }
+    }
+
+    /// Below the `GROWS_BELOW` errors the factor the last step of a span skips is at
+    /// least 1 (so it would not have been read), densely up to the bound and at it; just
+    /// above the exact bound `0.9^(1/p)` it is below 1, so the bounds are not loose by
+    /// more than their stated margin.
+    #[test]
+    fn below_the_growth_bounds_the_factor_does_not_shrink_the_step() {
+        for (p, below, grows, exact) in [
+            (
+                0.2,
+                DOPRI_SATURATED_BELOW,
+                DOPRI_GROWS_BELOW,
+                0.9f64.powi(5),
+            ),
+            (
+                0.25,
+                ETDRK4_SATURATED_BELOW,
+                ETDRK4_GROWS_BELOW,
+                0.9f64.powi(4),
+            ),
+        ] {
+            let n = 1_000_000;
+            for i in 0..=n {
+                let err = grows * i as f64 / n as f64;
+                assert!(
+                    controller_factor(err, p, below) >= 1.0,
+                    "p = {p}, err = {err}"
+                );
+            }
+            assert!(controller_factor(grows.next_down(), p, below) >= 1.0);
+            assert!(grows < exact && exact - grows < 1e-3 * exact);
+            assert!(controller_factor(exact * (1.0 + 1e-12), p, below) < 1.0);
         }
     }
 
