@@ -192,14 +192,22 @@ impl HarmonicSeries {
         // Above the table's orders the in-turn products would round differently from
         // the binary powers the series has always used there: those keep them.
         if self.in_turn && self.max_order as usize <= SEQUENTIAL_ORDERS {
-            // The table's powers, z^n = z^{n−1} z from z = e^{iθ}, as the sum reaches them.
+            // The table's powers, z^n = z^{n−1} z from z = e^{iθ}, as the sum reaches them
+            // (the product after the last term, which nothing reads, is not made).
             let mut z = (c1, s1);
-            for (h, r) in self.harmonics.iter().zip(&self.rotations) {
+            let mut terms = self.harmonics.iter().zip(&self.rotations);
+            if let Some((h, r)) = terms.next() {
                 if !r.matches(h) {
                     return self.value_term_by_term(x);
                 }
                 sum += h.amplitude * (r.cos * z.0 - r.sin * z.1);
+            }
+            for (h, r) in terms {
                 z = (z.0 * c1 - z.1 * s1, z.0 * s1 + z.1 * c1);
+                if !r.matches(h) {
+                    return self.value_term_by_term(x);
+                }
+                sum += h.amplitude * (r.cos * z.0 - r.sin * z.1);
             }
             return sum;
         }
