@@ -45,6 +45,15 @@ impl Dense {
     }
     /// `out += self · x`.
     fn mul_add(&self, x: &[f64], out: &mut [f64]) {
+        // Four columns (the paper's plant and its estimate, the loop's every evaluation):
+        // the same products summed in the same order as the general loop's `sum` (from
+        // −0.0, Rust's neutral element), written out so that the compiler sees the length.
+        if let (4, Ok(x)) = (self.cols, <&[f64; 4]>::try_from(x)) {
+            for (o, row) in out.iter_mut().zip(self.v.chunks_exact(4)).take(self.rows) {
+                *o += -0.0 + row[0] * x[0] + row[1] * x[1] + row[2] * x[2] + row[3] * x[3];
+            }
+            return;
+        }
         for (i, o) in out.iter_mut().enumerate().take(self.rows) {
             let row = &self.v[i * self.cols..(i + 1) * self.cols];
             *o += row.iter().zip(x).map(|(a, b)| a * b).sum::<f64>();
@@ -383,6 +392,48 @@ mod tests {
                 phase: 0.0,
             },
             series: HarmonicSeries::single(1.0, 1.0, -1.0),
+        }
+    }
+
+    /// The four-column product is the general loop's, bit for bit, signed zeros
+    /// included (fixed seed, entries of every sign and scale, exact zeros among them).
+    #[test]
+    fn the_four_column_product_is_the_general_one_bit_for_bit() {
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            match seed % 7 {
+                0 => 0.0,
+                1 => -0.0,
+                k => {
+                    (seed >> 11) as f64 / (1u64 << 53) as f64
+                        * 10f64.powi(k as i32 - 4)
+                        * if seed & 1 == 0 { 1.0 } else { -1.0 }
+                }
+            }
+        };
+        for _ in 0..2000 {
+            let m = Dense {
+                rows: 4,
+                cols: 4,
+                v: (0..16).map(|_| next()).collect(),
+            };
+            let x: Vec<f64> = (0..4).map(|_| next()).collect();
+            let init: Vec<f64> = (0..4).map(|_| next()).collect();
+            let mut fast = init.clone();
+            m.mul_add(&x, &mut fast);
+            let mut general = init.clone();
+            for (i, o) in general.iter_mut().enumerate() {
+                *o += m.v[i * 4..(i + 1) * 4]
+                    .iter()
+                    .zip(&x)
+                    .map(|(a, b)| a * b)
+                    .sum::<f64>();
+            }
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&fast), bits(&general), "{m:?} · {x:?} + {init:?}");
         }
     }
 
