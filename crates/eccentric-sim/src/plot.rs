@@ -5,6 +5,9 @@
 //! reduced to a min/max envelope per pixel column before drawing: the picture is the
 //! same, and a million-sample trace plots as fast as a short one.
 
+mod canvas;
+
+pub use canvas::Canvas;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
@@ -205,10 +208,7 @@ fn y_min_positive(series: &[(String, Vec<f64>, Vec<f64>)]) -> f64 {
         .fold(f64::INFINITY, f64::min)
 }
 
-fn draw_panel(
-    area: &DrawingArea<BitMapBackend<'_>, Shift>,
-    panel: &PanelPlot,
-) -> Result<(), String> {
+fn draw_panel(area: &DrawingArea<Canvas<'_>, Shift>, panel: &PanelPlot) -> Result<(), String> {
     let e = |x: &dyn std::fmt::Display| x.to_string();
     let series: Vec<(String, Vec<f64>, Vec<f64>)> = panel
         .series
@@ -390,10 +390,10 @@ pub fn write_png(
 pub(crate) fn render_png(
     path: &Path,
     (w, h): (u32, u32),
-    draw: impl FnOnce(&DrawingArea<BitMapBackend<'_>, Shift>) -> Result<(), PlotError>,
+    draw: impl FnOnce(&DrawingArea<Canvas<'_>, Shift>) -> Result<(), PlotError>,
 ) -> Result<(), PlotError> {
     let mut rgb = vec![0u8; 3 * w as usize * h as usize];
-    draw(&BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area())?;
+    draw(&Canvas::with_buffer(&mut rgb, (w, h)).into_drawing_area())?;
     encode_png(path, &rgb, w, h).map_err(|e| PlotError {
         path: path.display().to_string(),
         message: e.to_string(),
