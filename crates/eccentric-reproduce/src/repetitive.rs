@@ -288,9 +288,10 @@ fn min_value(s: &HarmonicSeries) -> f64 {
 /// The between-sample ripple a held command leaves: over an interval `τ = Δθ/ω` the
 /// torque changes by `≈ (dv1/dθ) ω t`; a command that brings the speed back to the
 /// reference at both ends leaves the parabola `(B_v/J)(dv1/dθ) ω τ²/8` in between, at
-/// most `(B_v/J) max|dv1/dθ| Δθ²/(8 ω)`.
-fn between_estimate(plant: &FirstOrderRotor, s: &HarmonicSeries, dtheta: f64, w: f64) -> f64 {
-    plant.disturbance_gain / plant.inertia * max_slope(s) * dtheta * dtheta / (8.0 * w)
+/// most `(B_v/J) max|dv1/dθ| Δθ²/(8 ω)`. `slope` is [`max_slope`] of the disturbance,
+/// computed once by the caller (60 000 `sin`s; the table asks at each of its speeds).
+fn between_estimate(plant: &FirstOrderRotor, slope: f64, dtheta: f64, w: f64) -> f64 {
+    plant.disturbance_gain / plant.inertia * slope * dtheta * dtheta / (8.0 * w)
 }
 
 /// The uncompensated speed error at `speed`: the rotor held by the constant torque `D ω`
@@ -1090,6 +1091,7 @@ fn fig2_claims(ctx: &mut Ctx<'_>) {
             return;
         }
     };
+    let slope = max_slope(&series);
     let s = &res.scenario;
     let trace = &run.result.trace;
     let t = trace.t();
@@ -1225,7 +1227,7 @@ fn fig2_claims(ctx: &mut Ctx<'_>) {
             ..
         } in &level_rows
         {
-            let est = between_estimate(plant, &series, angle, *w);
+            let est = between_estimate(plant, slope, angle, *w);
             let u_b = unc.map_or(f64::NAN, |u| u.1);
             over_residual.push(Observation::Relative {
                 value: *between,
@@ -2204,6 +2206,7 @@ fn table_claims(ctx: &mut Ctx<'_>) {
         );
         return;
     };
+    let slope = max_slope(&series);
     let angle = repetitive_config(&nl).map_or(TAU / 36.0, |c| c.params().sample_angle);
     let lin_cfg = repetitive_config(&designs[0].1)
         .ok()
@@ -2319,7 +2322,7 @@ fn table_claims(ctx: &mut Ctx<'_>) {
             md,
             " {} | {} |",
             sci(r.cells.get(1).map_or(f64::NAN, |c| c.between)),
-            sci(between_estimate(&plant, &series, angle, r.speed))
+            sci(between_estimate(&plant, slope, angle, r.speed))
         );
     }
     // CSV beside the report.
@@ -2551,7 +2554,7 @@ fn table_claims(ctx: &mut Ctx<'_>) {
                     x: all.clone(),
                     y: all
                         .iter()
-                        .map(|&w| between_estimate(&plant, &series, angle, w))
+                        .map(|&w| between_estimate(&plant, slope, angle, w))
                         .collect(),
                 },
             ],
@@ -2693,7 +2696,7 @@ mod tests {
             assert!(c.stable, "{w}");
             assert!(c.revs_to_reject.is_some_and(|n| n <= 5), "{w}: {c:?}");
             assert!(c.residual < 1e-9, "{w}: {c:?}");
-            let est = between_estimate(&plant, series_of(&dist).unwrap(), angle, w);
+            let est = between_estimate(&plant, max_slope(series_of(&dist).unwrap()), angle, w);
             assert!(
                 (c.between / est - 1.0).abs() < 0.2,
                 "{w}: {} vs {est}",
