@@ -44,8 +44,8 @@ use eccentric::{
     AfcInput, Compensator, Measurement, Mode, Setpoint, Signal, Trigger, VelocityInput,
 };
 use eccentric_design::afc::{AFC_MAX_ORDER, AfcForm, AfcSpec, Discretization};
-use eccentric_sim::controller::column;
 use eccentric_design::lti::TransferFunction;
+use eccentric_sim::controller::column;
 use pyo3::exceptions::{PyAttributeError, PyTypeError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
