@@ -196,6 +196,46 @@ const DOPRI_GROWS_BELOW: f64 = 0.59;
 /// The same for ETDRK4: `0.9 err^(−1/4) ≥ 1` for `err ≤ 0.9⁴ = 0.6561`.
 const ETDRK4_GROWS_BELOW: f64 = 0.656;
 
+/// An adaptive method's step-size control: [`controller_factor`]'s exponent and
+/// shortcut, and the error below which the factor cannot shrink the step.
+struct StepControl {
+    p: f64,
+    saturated_below: f64,
+    grows_below: f64,
+}
+
+/// Dormand–Prince 5(4).
+const DOPRI_CONTROL: StepControl = StepControl {
+    p: 0.2,
+    saturated_below: DOPRI_SATURATED_BELOW,
+    grows_below: DOPRI_GROWS_BELOW,
+};
+/// ETDRK4 with its third-order estimate.
+const ETDRK4_CONTROL: StepControl = StepControl {
+    p: 0.25,
+    saturated_below: ETDRK4_SATURATED_BELOW,
+    grows_below: ETDRK4_GROWS_BELOW,
+};
+
+impl StepControl {
+    /// The factor for the next try after a step of error `err`.
+    fn factor(&self, err: f64) -> f64 {
+        controller_factor(err, self.p, self.saturated_below)
+    }
+
+    /// The solver's next step after an accepted step `h` of error `err`, or `None` to
+    /// keep its step as it was. A span's `last` step, cut short to end the span, keeps
+    /// the step it cut short unless the error asks for a smaller one, which it cannot
+    /// below `grows_below`: there the factor (a `pow`) is not computed.
+    fn after_accepted(&self, h: f64, err: f64, last: bool) -> Option<f64> {
+        if last && err < self.grows_below {
+            return None;
+        }
+        let factor = self.factor(err);
+        (!last || factor < 1.0).then_some(h * factor)
+    }
+}
+
 /// `out = x + a · k`.
 fn axpy(out: &mut [f64], x: &[f64], a: f64, k: &[f64]) {
     for ((o, xi), ki) in out.iter_mut().zip(x).zip(k) {
@@ -465,18 +505,13 @@ impl DormandPrince {
                 k0[0].as_mut().copy_from_slice(rest[5].as_ref());
                 self.fsal_valid = true;
                 self.steps += 1;
-                // A span's last step keeps the step it cut short unless the error asks
-                // for a smaller one, which it cannot below `DOPRI_GROWS_BELOW`.
-                if !last || err >= DOPRI_GROWS_BELOW {
-                    let factor = controller_factor(err, 0.2, DOPRI_SATURATED_BELOW);
-                    if !last || factor < 1.0 {
-                        self.h = h * factor;
-                    }
+                if let Some(next) = DOPRI_CONTROL.after_accepted(h, err, last) {
+                    self.h = next;
                 }
             } else {
                 self.rejected += 1;
                 self.fsal_valid = true;
-                self.h = h * controller_factor(err, 0.2, DOPRI_SATURATED_BELOW);
+                self.h = h * DOPRI_CONTROL.factor(err);
                 if self.h < self.min_step {
                     return Err(OdeError::StepTooSmall {
                         t,
@@ -702,16 +737,12 @@ impl ExponentialRk4 {
                 // The error estimate's evaluation is the next step's first stage.
                 self.f0.copy_from_slice(&self.fnext);
                 self.steps += 1;
-                // As Dormand–Prince's: the factor is read only if it can shrink the step.
-                if !last || err >= ETDRK4_GROWS_BELOW {
-                    let factor = controller_factor(err, 0.25, ETDRK4_SATURATED_BELOW);
-                    if !last || factor < 1.0 {
-                        self.h = h * factor;
-                    }
+                if let Some(next) = ETDRK4_CONTROL.after_accepted(h, err, last) {
+                    self.h = next;
                 }
             } else {
                 self.rejected += 1;
-                self.h = h * controller_factor(err, 0.25, ETDRK4_SATURATED_BELOW);
+                self.h = h * ETDRK4_CONTROL.factor(err);
                 if self.h < self.min_step {
                     return Err(OdeError::StepTooSmall {
                         t,
@@ -1049,6 +1080,28 @@ mod tests {
             assert_eq!(formula(0.0), 5.0);
             // The threshold sits well inside the saturated range.
             assert!(0.9 * (1.5 * below).powf(-p) > 5.0);
+        }
+    }
+
+    /// The step after an accepted one is the rule written in full, `h · factor` unless a
+    /// span's last step would grow, bit for bit, on either side of the growth bound.
+    #[test]
+    fn the_step_after_an_accepted_one_is_the_full_rule() {
+        for control in [&DOPRI_CONTROL, &ETDRK4_CONTROL] {
+            let mut err = 1e-12;
+            while err <= 1.0 {
+                for last in [false, true] {
+                    let factor = controller_factor(err, control.p, control.saturated_below);
+                    let full = (!last || factor < 1.0).then_some(1e-3 * factor);
+                    assert_eq!(
+                        control.after_accepted(1e-3, err, last).map(f64::to_bits),
+                        full.map(f64::to_bits),
+                        "p = {}, err = {err:e}, last = {last}",
+                        control.p
+                    );
+                }
+                err *= 1.001;
+            }
         }
     }
 
