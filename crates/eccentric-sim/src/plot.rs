@@ -6,6 +6,7 @@
 //! same, and a million-sample trace plots as fast as a short one.
 
 mod canvas;
+mod picture;
 
 pub use canvas::Canvas;
 use plotters::coord::Shift;
@@ -392,7 +393,7 @@ pub(crate) fn render_png(
     (w, h): (u32, u32),
     draw: impl FnOnce(&DrawingArea<Canvas<'_>, Shift>) -> Result<(), PlotError>,
 ) -> Result<(), PlotError> {
-    let mut rgb = vec![0u8; 3 * w as usize * h as usize];
+    let mut rgb = picture::Picture::zeroed(3 * w as usize * h as usize);
     draw(&Canvas::with_buffer(&mut rgb, (w, h)).into_drawing_area())?;
     encode_png(path, &rgb, w, h).map_err(|e| PlotError {
         path: path.display().to_string(),

@@ -1,0 +1,95 @@
+//! The RGB buffer a figure is drawn into, in memory that is cheap to touch for the
+//! first time.
+//!
+//! A figure's buffer is fresh memory, and the white background is the first write to
+//! every byte of it. In 4 KiB pages that is one page fault per page — 844 for the
+//! 1280 × 900 AEC figure, half of all the faults of `eccentric run` on that scenario,
+//! at about 2.5 µs each on a virtual machine. A buffer of 1 MiB or more is therefore
+//! mapped in whole 2 MiB pages with the kernel asked for transparent huge pages
+//! (`MADV_HUGEPAGE`; Linux maps a mapping of whole huge pages on a huge-page boundary),
+//! which fault once per 2 MiB; the kernel zeroes the rounded-up tail it never needs to
+//! (at most 2 MiB, a fraction of a millisecond). Where the advice is not available, or
+//! declined, the pages are ordinary ones and nothing else changes; where the mapping
+//! itself fails, the buffer is a heap vector as before.
+
+/// A huge page on x86-64 and aarch64 (with 4 KiB base pages).
+const HUGE_PAGE: usize = 2 << 20;
+
+/// Buffers smaller than this are heap vectors: rounding them up to a huge page would
+/// zero more than their faults cost.
+const MAPPED_FROM: usize = 1 << 20;
+
+/// Zeroed bytes for a picture, mapped or on the heap (see the module's doc).
+pub(crate) enum Picture {
+    Mapped { map: memmap2::MmapMut, len: usize },
+    Heap(Vec<u8>),
+}
+
+impl Picture {
+    /// `len` zeroed bytes.
+    pub(crate) fn zeroed(len: usize) -> Picture {
+        if len >= MAPPED_FROM
+            && let Some(rounded) = len.checked_next_multiple_of(HUGE_PAGE)
+            && let Ok(map) = memmap2::MmapMut::map_anon(rounded)
+        {
+            // Advice only: declined (no THP in this kernel, or `never`), the pages are
+            // ordinary ones.
+            #[cfg(target_os = "linux")]
+            let _ = map.advise(memmap2::Advice::HugePage);
+            return Picture::Mapped { map, len };
+        }
+        Picture::Heap(vec![0; len])
+    }
+
+    /// Whether the bytes are a mapping of their own (for tests).
+    #[cfg(test)]
+    fn is_mapped(&self) -> bool {
+        matches!(self, Picture::Mapped { .. })
+    }
+}
+
+impl std::ops::Deref for Picture {
+    type Target = [u8];
+    fn deref(&self) -> &[u8] {
+        match self {
+            Picture::Mapped { map, len } => &map[..*len],
+            Picture::Heap(v) => v,
+        }
+    }
+}
+
+impl std::ops::DerefMut for Picture {
+    fn deref_mut(&mut self) -> &mut [u8] {
+        match self {
+            Picture::Mapped { map, len } => &mut map[..*len],
+            Picture::Heap(v) => v,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_picture_is_the_asked_length_and_zeroed_wherever_it_lives() {
+        for len in [
+            0,
+            3,
+            4096 * 3 + 1,
+            MAPPED_FROM - 1,
+            MAPPED_FROM,
+            1280 * 900 * 3,
+        ] {
+            let mut p = Picture::zeroed(len);
+            assert_eq!(p.len(), len);
+            assert!(p.iter().all(|&b| b == 0), "{len} bytes zeroed");
+            assert_eq!(p.is_mapped(), len >= MAPPED_FROM, "{len} bytes");
+            // Writable to the last byte, and no further than asked.
+            if let Some(last) = p.last_mut() {
+                *last = 7;
+            }
+            assert_eq!(p.get(len), None);
+        }
+    }
+}
