@@ -559,7 +559,18 @@ fn commit(dir: &Path, staging: &Path, files: &[PathBuf]) -> Result<(), OutputErr
     }
     for (i, f) in files.iter().enumerate() {
         let (from, to) = (staging.join(f), dir.join(f));
-        if let Err(e) = std::fs::rename(&from, &to) {
+        // The last run's file of this name goes first, so the move is into a free name,
+        // as in an empty folder: a rename over an existing file makes ext4
+        // (`auto_da_alloc`) write the new file's blocks out inside the rename, 4 % of
+        // the AEC run's CPU, for a crash-durability this commit does not promise (it
+        // never syncs). The manifest is already cleared, so an interruption here leaves
+        // a folder that lists nothing.
+        let moved = match std::fs::symlink_metadata(&to) {
+            Ok(m) if m.is_file() => std::fs::remove_file(&to),
+            _ => Ok(()),
+        }
+        .and_then(|()| std::fs::rename(&from, &to));
+        if let Err(e) = moved {
             for done in &files[..i] {
                 let _ = std::fs::remove_file(dir.join(done));
             }
@@ -741,4 +752,54 @@ fn summary_header(scenario: &Scenario, e: &str) -> String {
         "var u"
     );
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn write_one(dir: &Path, text: &'static str) -> Result<Written, OutputError> {
+        write_all_or_nothing(dir, "t", |staging| {
+            std::fs::write(staging.join("a.csv"), text).map_err(io(staging))?;
+            Ok(vec![PathBuf::from("a.csv")])
+        })
+    }
+
+    /// The commit removes the last run's file before moving the new one into its name:
+    /// a rerun leaves the new contents, listed, and no staging folder behind.
+    #[test]
+    fn a_rerun_replaces_a_file_of_the_same_name() {
+        let dir = tempfile::tempdir().unwrap();
+        write_one(dir.path(), "first\n").unwrap();
+        write_one(dir.path(), "second\n").unwrap();
+        let a = std::fs::read_to_string(dir.path().join("a.csv")).unwrap();
+        assert_eq!(a, "second\n");
+        assert_eq!(read_manifest(dir.path()), [PathBuf::from("a.csv")]);
+        let left: Vec<_> = std::fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name().into_string().unwrap())
+            .filter(|n| n.starts_with(STAGING_PREFIX))
+            .collect();
+        assert!(left.is_empty(), "{left:?}");
+    }
+
+    /// A name the new file cannot take (a folder stands there) fails the commit: the
+    /// files already moved are removed again and the manifest lists nothing.
+    #[test]
+    fn a_failed_move_leaves_nothing_listed() {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::create_dir_all(dir.path().join("b.csv/inside")).unwrap();
+        let r: Result<_, OutputError> = write_all_or_nothing(dir.path(), "t", |staging| {
+            for f in ["a.csv", "b.csv"] {
+                std::fs::write(staging.join(f), "x\n").map_err(io(staging))?;
+            }
+            Ok(vec![PathBuf::from("a.csv"), PathBuf::from("b.csv")])
+        });
+        assert!(r.is_err());
+        assert!(
+            !dir.path().join("a.csv").exists(),
+            "the moved file is removed"
+        );
+        assert!(read_manifest(dir.path()).is_empty());
+    }
 }
