@@ -12,6 +12,17 @@ fn paper_scenario(c: &mut Criterion) {
     c.bench_function("aec_simulation_10s_run", |b| {
         b.iter(|| black_box(s.run_one(black_box(&spec))))
     });
+    // Its trace written as `eccentric run` writes `aec.csv` (10 001 rows of 15 numbers),
+    // into memory: the formatting alone, without the file system.
+    let trace = s.run_one(&spec).trace;
+    let mut text = Vec::with_capacity(4 << 20);
+    c.bench_function("aec_simulation_10s_csv", |b| {
+        b.iter(|| {
+            text.clear();
+            trace.write_csv(&mut text).unwrap();
+            black_box(text.len())
+        })
+    });
     // The integrator the scenario shipped with before issue 9's second round.
     let mut rk4 = s.clone();
     rk4.simulation.integrator = eccentric_sim::ode::Integrator::Rk4 { substeps: 10 };

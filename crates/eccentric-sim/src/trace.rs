@@ -141,9 +141,12 @@ impl TimeResponse {
         // by `zmij` (Schubfach): the text `ryu` wrote, but for a `+` in a positive
         // exponent (`1e+16`, as Python's `repr`), in half `ryu`'s time on this machine
         // (31.6 against 64.0 ns a number), which was most of the writing of a trace.
-        // The text goes out in blocks of about 64 KiB, not a row at a time through the
-        // writer's buffer.
-        const BLOCK: usize = 1 << 16;
+        // The text goes out in blocks of about 256 KiB, not a row at a time through the
+        // writer's buffer: the kernel's cost of a write is mostly per call and per page
+        // cache folio, which a larger write makes larger (64 KiB blocks spent 5.6 % of
+        // the AEC run's CPU in `write`, 256 KiB ones 4.4 %, 1 MiB ones 3.7 % but no less
+        // CPU in all: the larger buffer's page faults ate the gain).
+        const BLOCK: usize = 1 << 18;
         let mut buf = zmij::Buffer::new();
         let mut block = Vec::with_capacity(BLOCK + 32 * self.data.len());
         for r in 0..self.len() {
