@@ -36,6 +36,7 @@ impl Picture {
             // ordinary ones.
             #[cfg(target_os = "linux")]
             let _ = map.advise(memmap2::Advice::HugePage);
+            keep_the_heap_as_it_was(len);
             return Picture::Mapped { map, len };
         }
         Picture::Heap(vec![0; len])
@@ -46,6 +47,21 @@ impl Picture {
     fn is_mapped(&self) -> bool {
         matches!(self, Picture::Mapped { .. })
     }
+}
+
+/// Allocates and frees `len` bytes of the heap without touching them (no page is
+/// faulted in), as the picture did when it was a heap vector.
+///
+/// glibc's `malloc` serves a request above its mmap threshold (128 KiB at start) with a
+/// mapping of its own, and when such a block is freed it raises the threshold to the
+/// block's size (`mallopt(3)`, "dynamic mmap threshold"). A picture of 3.5 MB freed by
+/// the heap was what raised it in a run: the traces' and the integrators' buffers were
+/// then served, and reused after being freed, from the heap. Moved to a mapping of its
+/// own, the picture no longer did, every later buffer above 128 KiB was a fresh mapping,
+/// and `eccentric reproduce` took 64 to 75 thousand page faults instead of 55 thousand.
+/// Other allocators ignore the pair.
+fn keep_the_heap_as_it_was(len: usize) {
+    drop(std::hint::black_box(Vec::<u8>::with_capacity(len)));
 }
 
 impl std::ops::Deref for Picture {
