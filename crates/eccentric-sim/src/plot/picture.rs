@@ -6,8 +6,8 @@
 //! 1280 × 900 AEC figure, half of all the faults of `eccentric run` on that scenario,
 //! at about 2.5 µs each on a virtual machine. A buffer of 1 MiB or more is therefore
 //! mapped in whole 2 MiB pages with the kernel asked for transparent huge pages
-//! (`MADV_HUGEPAGE`; Linux maps a mapping of whole huge pages on a huge-page boundary),
-//! which fault once per 2 MiB; the kernel zeroes the rounded-up tail it never needs to
+//! (`MADV_HUGEPAGE`; Linux 6.7 and later place a mapping of whole huge pages on a
+//! huge-page boundary), which fault once per 2 MiB; the kernel zeroes the rounded-up tail it never needs to
 //! (at most 2 MiB, a fraction of a millisecond). Where the advice is not available, or
 //! declined, the pages are ordinary ones and nothing else changes; where the mapping
 //! itself fails, the buffer is a heap vector as before.
