@@ -559,17 +559,7 @@ fn commit(dir: &Path, staging: &Path, files: &[PathBuf]) -> Result<(), OutputErr
     }
     for (i, f) in files.iter().enumerate() {
         let (from, to) = (staging.join(f), dir.join(f));
-        // The last run's file of this name goes first, so the move is into a free name,
-        // as in an empty folder: a rename over an existing file makes ext4
-        // (`auto_da_alloc`) write the new file's blocks out inside the rename, 4 % of
-        // the AEC run's CPU, for a crash-durability this commit does not promise (it
-        // never syncs). The manifest is already cleared, so an interruption here leaves
-        // a folder that lists nothing.
-        let moved = match std::fs::symlink_metadata(&to) {
-            Ok(m) if m.is_file() => std::fs::remove_file(&to),
-            _ => Ok(()),
-        }
-        .and_then(|()| std::fs::rename(&from, &to));
+        let moved = clear_name(&to).and_then(|()| std::fs::rename(&from, &to));
         if let Err(e) = moved {
             for done in &files[..i] {
                 let _ = std::fs::remove_file(dir.join(done));
@@ -581,6 +571,22 @@ fn commit(dir: &Path, staging: &Path, files: &[PathBuf]) -> Result<(), OutputErr
     let tmp = staging.join(MANIFEST);
     std::fs::write(&tmp, list).map_err(io(&tmp))?;
     std::fs::rename(&tmp, &manifest).map_err(io(&manifest))?;
+    Ok(())
+}
+
+/// On Linux, removes the last run's regular file at `to`, so that the move is into a
+/// free name, as in an empty folder: a rename over an existing file makes ext4
+/// (`auto_da_alloc`) write the new file's blocks out inside the rename, 4 % of the AEC
+/// run's CPU, for a crash-durability the commit does not promise (it never syncs). The
+/// manifest is already cleared, so an interruption here leaves a folder that lists
+/// nothing. Elsewhere the rename replaces the file itself (on Windows even one another
+/// program holds open, whose removal would leave the name taken).
+fn clear_name(to: &Path) -> std::io::Result<()> {
+    #[cfg(target_os = "linux")]
+    if std::fs::symlink_metadata(to).is_ok_and(|m| m.is_file()) {
+        return std::fs::remove_file(to);
+    }
+    let _ = to;
     Ok(())
 }
 
@@ -765,8 +771,16 @@ mod tests {
         })
     }
 
-    /// The commit removes the last run's file before moving the new one into its name:
-    /// a rerun leaves the new contents, listed, and no staging folder behind.
+    fn staging_left(dir: &Path) -> Vec<String> {
+        std::fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().into_string().unwrap())
+            .filter(|n| n.starts_with(STAGING_PREFIX))
+            .collect()
+    }
+
+    /// A rerun replaces the last run's file of the same name (removed first on Linux,
+    /// replaced by the rename elsewhere): the new contents, listed, no staging left.
     #[test]
     fn a_rerun_replaces_a_file_of_the_same_name() {
         let dir = tempfile::tempdir().unwrap();
@@ -775,19 +789,33 @@ mod tests {
         let a = std::fs::read_to_string(dir.path().join("a.csv")).unwrap();
         assert_eq!(a, "second\n");
         assert_eq!(read_manifest(dir.path()), [PathBuf::from("a.csv")]);
-        let left: Vec<_> = std::fs::read_dir(dir.path())
-            .unwrap()
-            .map(|e| e.unwrap().file_name().into_string().unwrap())
-            .filter(|n| n.starts_with(STAGING_PREFIX))
-            .collect();
-        assert!(left.is_empty(), "{left:?}");
+        assert!(staging_left(dir.path()).is_empty());
     }
 
-    /// A name the new file cannot take (a folder stands there) fails the commit: the
-    /// files already moved are removed again and the manifest lists nothing.
+    /// A symbolic link at a file's name is replaced by the file; what it points to is
+    /// left as it was.
+    #[cfg(unix)]
+    #[test]
+    fn a_link_at_the_name_is_replaced_not_followed() {
+        let dir = tempfile::tempdir().unwrap();
+        let elsewhere = dir.path().join("elsewhere.txt");
+        std::fs::write(&elsewhere, "keep\n").unwrap();
+        std::os::unix::fs::symlink(&elsewhere, dir.path().join("a.csv")).unwrap();
+        write_one(dir.path(), "new\n").unwrap();
+        let a = dir.path().join("a.csv");
+        assert!(!std::fs::symlink_metadata(&a).unwrap().is_symlink());
+        assert_eq!(std::fs::read_to_string(&a).unwrap(), "new\n");
+        assert_eq!(std::fs::read_to_string(&elsewhere).unwrap(), "keep\n");
+    }
+
+    /// After a good run, a rerun whose second file cannot take its name (a folder stands
+    /// there) fails: the file it moved is removed again, the manifest lists nothing, and
+    /// the folder in the way is left as it was.
     #[test]
     fn a_failed_move_leaves_nothing_listed() {
         let dir = tempfile::tempdir().unwrap();
+        write_one(dir.path(), "first\n").unwrap();
+        assert!(!read_manifest(dir.path()).is_empty());
         std::fs::create_dir_all(dir.path().join("b.csv/inside")).unwrap();
         let r: Result<_, OutputError> = write_all_or_nothing(dir.path(), "t", |staging| {
             for f in ["a.csv", "b.csv"] {
@@ -801,5 +829,8 @@ mod tests {
             "the moved file is removed"
         );
         assert!(read_manifest(dir.path()).is_empty());
+        assert!(!dir.path().join(MANIFEST).exists());
+        assert!(dir.path().join("b.csv/inside").is_dir());
+        assert!(staging_left(dir.path()).is_empty());
     }
 }
