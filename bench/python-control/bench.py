@@ -24,7 +24,8 @@ Fig. 11 loop (scenarios/afc-fig11.toml, the augmented-error controller alone):
   Python loop timed in this process (CPU and wall, trace kept in memory as a NumPy
   array, as the criterion benches keep theirs);
 * whole process: `eccentric run FILE --out DIR` (parse, simulate, CSV, PNG,
-  metrics.json) against `python loops.py LOOP FILE --trace OUT.csv` (interpreter start,
+  metrics.json), and the same with `--figure none` (the trace, which is all the Python
+  script writes, and metrics.json), against `python loops.py LOOP FILE --trace OUT.csv` (interpreter start,
   imports, simulate, trace written with numpy.savetxt), each a fresh process, CPU (user
   + system, from wait4) and wall; the two tools alternate, so a change of the machine's
   load hits both.
@@ -275,11 +276,15 @@ def main() -> int:
             print(f"   eccentric criterion {name}: {fmt_s(crit[loop]['median'])} "
                   f"(process utilisation {crit[loop]['utilisation']:.0%})", flush=True)
             sim_cpu, sim_wall, py_whole, ecc_whole, acc_py, acc_ecc = [], [], [], [], [], []
+            ecc_bare = []
             trace = work / f"{loop}-python.csv"
             py_cmd = [sys.executable, str(HERE / "loops.py"), loop, str(scen[loop]), "--trace", str(trace),
                       "--method", how.method, "--rtol", repr(how.rtol), "--atol", repr(how.atol)]
             out = work / f"{loop}-eccentric"
             ecc_cmd = [str(exe), "run", str(scen[loop]), "--out", str(out), "-q"]
+            # the same files as the Python script writes: the trace (and metrics.json), no figure
+            bare = work / f"{loop}-eccentric-bare"
+            bare_cmd = [str(exe), "run", str(scen[loop]), "--out", str(bare), "-q", "--figure", "none"]
             n_ecc = max(args.repeat_eccentric, args.repeat)
             for i in range(max(args.repeat, 1)):
                 c0, w0 = time.process_time(), time.perf_counter()
@@ -293,6 +298,9 @@ def main() -> int:
                     cpu, wall, _ = run_timed(ecc_cmd)
                     ecc_whole.append((cpu, wall))
                     acc_ecc.append(eccentric_metrics(out, loop))
+                    cpu, wall, _ = run_timed(bare_cmd)
+                    ecc_bare.append((cpu, wall))
+                    acc_ecc.append(eccentric_metrics(bare, loop))
                 print(f"   repetition {i + 1}: python simulation {sim_cpu[-1]:.2f} s CPU, "
                       f"{sim_wall[-1]:.2f} s wall; whole {py_whole[-1][0]:.2f} / {py_whole[-1][1]:.2f} s; "
                       f"eccentric whole {ecc_whole[-1][0] * 1e3:.1f} / {ecc_whole[-1][1] * 1e3:.1f} ms",
@@ -309,6 +317,8 @@ def main() -> int:
                 "py_wall": statistics.median(w for _, w in py_whole),
                 "ecc_cpu": statistics.median(c for c, _ in ecc_whole),
                 "ecc_wall": statistics.median(w for _, w in ecc_whole),
+                "bare_cpu": statistics.median(c for c, _ in ecc_bare),
+                "bare_wall": statistics.median(w for _, w in ecc_bare),
                 "d_py": d_py, "d_ecc": d_ecc, "ref": refs[loop], "n_py": len(sim_cpu), "n_ecc": len(ecc_whole),
             }
     finally:
@@ -347,6 +357,10 @@ def main() -> int:
             f"CSV, PNG, metrics.json) | {fmt_s(r['py_cpu'])} CPU, {fmt_s(r['py_wall'])} wall (median of "
             f"{r['n_py']}; CSV by numpy.savetxt) | {r['py_cpu'] / r['ecc_cpu']:.0f}× "
             f"| {r['py_wall'] / r['ecc_wall']:.0f}× |")
+        lines.append(
+            f"| | whole process, the same files (no figure: `--figure none`) | {fmt_s(r['bare_cpu'])} CPU, "
+            f"{fmt_s(r['bare_wall'])} wall (median of {r['n_ecc']}; CSV, metrics.json) | as above "
+            f"| {r['py_cpu'] / r['bare_cpu']:.0f}× | {r['py_wall'] / r['bare_wall']:.0f}× |")
     lines += ["", "| loop | reference (DOP853 rtol 1e-12, atol 1e-14; eccentric's dopri5 agrees) "
                   "| digits: eccentric as shipped | digits: Python timed setting |", "|---|---|---|---|"]
     for loop, r in rows.items():

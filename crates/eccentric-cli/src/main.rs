@@ -14,12 +14,12 @@
 //! other failure (for example a file that cannot be written).
 #![forbid(unsafe_code)]
 
-use clap::{Parser, Subcommand};
+use clap::{Parser, Subcommand, ValueEnum};
 use eccentric_reproduce::{ReproduceError, Verdict};
 use eccentric_sim::metrics::streaming::Rows;
 use eccentric_sim::output::{
-    OutputError, prepare_output_dir, streamed_summary_table, summary_table, write_outputs,
-    write_streamed_outputs,
+    Figures, OutputError, prepare_output_dir, streamed_summary_table, summary_table,
+    write_outputs_with, write_streamed_outputs,
 };
 use eccentric_sim::scenario::{Run, Scenario, ScenarioError};
 use eccentric_sim::simulate::Stop;
@@ -60,6 +60,10 @@ enum Command {
         /// metrics accumulated as the run goes, in memory constant in the duration.
         #[arg(long, value_enum, default_value = "all")]
         trace: sweep::TraceChoice,
+        /// `none`: draw no figure; write the CSVs and metrics.json only (a figure is
+        /// drawn from the trace: with `--trace none` there is none either way).
+        #[arg(long, value_enum, default_value = "png")]
+        figure: FigureChoice,
     },
     /// Run every scenario under the scenarios folder and write DIR/report.md with each
     /// paper claim, the paper's value, ours and whether it holds.
@@ -136,7 +140,8 @@ fn main() -> ExitCode {
             quiet,
             force,
             trace,
-        } => run(&file, &out, quiet, force, trace),
+            figure,
+        } => run(&file, &out, quiet, force, trace, figure),
         Command::Reproduce {
             out,
             scenarios,
@@ -173,12 +178,22 @@ fn output_failure(context: &str, e: OutputError) -> Failure {
     }
 }
 
+/// Which figures `eccentric run` draws.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum FigureChoice {
+    /// `<controller>.png` for each controller, and `comparison.png` when there are several.
+    Png,
+    /// No figure.
+    None,
+}
+
 fn run(
     file: &Path,
     out: &Path,
     quiet: bool,
     force: bool,
     trace: sweep::TraceChoice,
+    figure: FigureChoice,
 ) -> Result<(), Failure> {
     let scenario = Scenario::from_file(file)?;
     // Before simulating: a folder that cannot be written fails now, not after the run.
@@ -195,7 +210,11 @@ fn run(
         )
     } else {
         let runs = scenario.run();
-        let written = write_outputs(&scenario, &runs, out)
+        let figures = match figure {
+            FigureChoice::Png => Figures::Png,
+            FigureChoice::None => Figures::None,
+        };
+        let written = write_outputs_with(&scenario, &runs, out, figures)
             .map_err(|e| output_failure("writing the outputs", e))?;
         (
             summary_table(&scenario, &runs),

@@ -76,6 +76,51 @@ fn run_writes_traces_metrics_and_plots() {
     );
 }
 
+/// `--figure none`: the CSV and `metrics.json` of the default run byte for byte, no
+/// figure (an earlier run's PNG in the folder is removed as an output no longer written),
+/// and with two controllers no `comparison.png` either.
+#[test]
+fn figure_none_writes_the_same_trace_and_metrics_without_a_figure() {
+    let (with, without) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let run = |file: &Path, dir: &Path, extra: &[&str]| {
+        let mut args = vec![
+            "run",
+            file.to_str().unwrap(),
+            "--out",
+            dir.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        let o = eccentric(&args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8_lossy(&o.stdout).into_owned()
+    };
+    let file = repo("scenarios/aec-simulation.toml");
+    run(&file, with.path(), &[]);
+    run(&file, without.path(), &[]);
+    let table = run(&file, without.path(), &["--figure", "none"]);
+    assert_eq!(
+        files_in(without.path()),
+        [".eccentric-outputs", "aec.csv", "metrics.json"]
+    );
+    assert!(table.contains("wrote 2 file(s)"), "{table}");
+    for f in ["aec.csv", "metrics.json"] {
+        let read = |d: &Path| std::fs::read(d.join(f)).unwrap();
+        assert!(read(with.path()) == read(without.path()), "{f} differs");
+    }
+    let two = tempfile::tempdir().unwrap();
+    run(
+        &repo("scenarios/afc-fig11.toml"),
+        two.path(),
+        &["--figure", "none", "-q"],
+    );
+    let files = files_in(two.path());
+    assert!(
+        files.iter().filter(|f| f.ends_with(".csv")).count() >= 2,
+        "{files:?}"
+    );
+    assert!(!files.iter().any(|f| f.ends_with(".png")), "{files:?}");
+}
+
 /// `--trace none`: only `metrics.json` (an earlier run's CSV and figure in the folder are
 /// removed as outputs no longer written), the same numbers as with the trace (the
 /// variances to 1e-12 relative, the rest bit for bit), `error_orders` unavailable, and

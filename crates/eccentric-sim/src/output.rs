@@ -495,14 +495,37 @@ pub struct Written {
     pub files: Vec<PathBuf>,
 }
 
-/// Writes every output of `runs` into `dir` (created if needed).
+/// Which figures [`write_outputs_with`] draws beside the traces and `metrics.json`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Figures {
+    /// `<controller>.png` for each run, and `comparison.png` when there are several.
+    #[default]
+    Png,
+    /// None: the CSVs and `metrics.json` alone. Drawing and compressing a figure is about
+    /// a fifth of a short run's process (the Fig. 2 run: 4-5 ms of 22 ms CPU), which a
+    /// script that runs many scenarios and reads only the numbers need not pay.
+    None,
+}
+
+/// Writes every output of `runs` into `dir` (created if needed): the traces,
+/// `metrics.json` and the figures.
 pub fn write_outputs(
     scenario: &Scenario,
     runs: &[Run],
     dir: &Path,
 ) -> Result<Written, OutputError> {
+    write_outputs_with(scenario, runs, dir, Figures::Png)
+}
+
+/// [`write_outputs`] with the choice of figures.
+pub fn write_outputs_with(
+    scenario: &Scenario,
+    runs: &[Run],
+    dir: &Path,
+    figures: Figures,
+) -> Result<Written, OutputError> {
     write_all_or_nothing(dir, &scenario.name, |staging| {
-        write_staged(scenario, runs, staging)
+        write_staged(scenario, runs, staging, figures)
     })
 }
 
@@ -594,6 +617,7 @@ fn write_staged(
     scenario: &Scenario,
     runs: &[Run],
     staging: &Path,
+    figures: Figures,
 ) -> Result<Vec<PathBuf>, OutputError> {
     let mut files = Vec::new();
     let results: Vec<Result<Vec<PathBuf>, OutputError>> = {
@@ -609,6 +633,9 @@ fn write_staged(
                     .write_csv(std::io::BufWriter::new(file))
                     .map_err(io(&path))?;
                 out.push(csv);
+                if figures == Figures::None {
+                    return Ok(out);
+                }
                 let trace = trace.as_ref();
                 let panels = scenario
                     .panels
@@ -629,7 +656,7 @@ fn write_staged(
     for r in results {
         files.extend(r?);
     }
-    if runs.len() > 1 {
+    if runs.len() > 1 && figures == Figures::Png {
         let png = PathBuf::from("comparison.png");
         write_png(
             &staging.join(&png),
