@@ -4,9 +4,9 @@
 
 use crate::convert::to_toml;
 use crate::errors::scenario_error;
-use eccentric_sim::output::{metrics_json, write_outputs};
+use eccentric_sim::output::{Figures, metrics_json, write_outputs_with};
 use eccentric_sim::scenario::Scenario;
-use pyo3::exceptions::{PyOSError, PyTypeError};
+use pyo3::exceptions::{PyOSError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyByteArray;
 use std::path::{Path, PathBuf};
@@ -37,22 +37,33 @@ type StopInfo = (String, Option<(f64, String)>);
 
 /// Runs a scenario (every compensator, in parallel, the GIL released) and returns
 /// `(traces, metrics_json, stops)`; with `out`, also writes the files `eccentric run
-/// --out` writes. Wrapped by `eccentric.run`.
+/// --out` writes (with `figure = "none"`, those of `--figure none`). Wrapped by
+/// `eccentric.run`.
 #[pyfunction]
-#[pyo3(signature = (source, is_path, origin, out=None))]
+#[pyo3(signature = (source, is_path, origin, out=None, figure="png"))]
 pub fn run<'py>(
     py: Python<'py>,
     source: &str,
     is_path: bool,
     origin: &str,
     out: Option<PathBuf>,
+    figure: &str,
 ) -> PyResult<(Vec<Trace<'py>>, String, Vec<StopInfo>)> {
+    let figures = match figure {
+        "png" => Figures::Png,
+        "none" => Figures::None,
+        other => {
+            return Err(PyValueError::new_err(format!(
+                "figure: {other:?} is not one of \"png\", \"none\""
+            )));
+        }
+    };
     let scenario = load(py, source, is_path, origin)?;
     let (runs, written) = py.detach(|| {
         let runs = scenario.run();
-        let written = out
-            .as_deref()
-            .map(|dir| write_outputs(&scenario, &runs, dir).map_err(|e| e.to_string()));
+        let written = out.as_deref().map(|dir| {
+            write_outputs_with(&scenario, &runs, dir, figures).map_err(|e| e.to_string())
+        });
         (runs, written)
     });
     if let Some(Err(e)) = written {

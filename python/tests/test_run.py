@@ -78,6 +78,18 @@ def test_files_only_with_out(cli, in_repo, tmp_path):
     assert (mine / "metrics.json").read_bytes() == (theirs / "metrics.json").read_bytes()
 
 
+def test_figure_none_writes_the_cli_s_files_without_the_figure(cli, in_repo, tmp_path):
+    mine, theirs = tmp_path / "python", tmp_path / "cli"
+    eccentric.run("scenarios/aec-simulation.toml", out=mine, figure="none")
+    cli("run", "scenarios/aec-simulation.toml", "--out", str(theirs), "-q", "--figure", "none")
+    assert sorted(p.name for p in mine.iterdir()) == [".eccentric-outputs", "aec.csv", "metrics.json"]
+    for name in ("aec.csv", "metrics.json"):
+        assert (mine / name).read_bytes() == (theirs / name).read_bytes(), name
+    with pytest.raises(ValueError, match="figure"):
+        eccentric.run("scenarios/aec-simulation.toml", out=tmp_path / "bad", figure="svg")
+    assert not (tmp_path / "bad").exists()
+
+
 def test_traces_are_dataframes_with_pandas_and_numpy_arrays_without(monkeypatch):
     pd = pytest.importorskip("pandas")
     path = REPO / "scenarios" / "aec-simulation.toml"

@@ -138,7 +138,10 @@ class Result:
 
 
 def run(
-    scenario: ScenarioLike, *, out: Optional[Union[str, "os.PathLike[str]"]] = None
+    scenario: ScenarioLike,
+    *,
+    out: Optional[Union[str, "os.PathLike[str]"]] = None,
+    figure: str = "png",
 ) -> Result:
     """Runs every compensator of a scenario (in parallel, the GIL released).
 
@@ -147,13 +150,16 @@ def run(
             ``docs/scenarios.md``).
         out: a folder to write what ``eccentric run --out`` writes (CSV traces, PNG
             plots, ``metrics.json``); nothing is written without it.
+        figure: ``"png"`` (the default) or ``"none"``: with ``out``, whether the PNG
+            plots are drawn, as ``eccentric run --figure``.
 
     Raises:
         ScenarioError: the scenario is invalid (with its line, column and field).
+        ValueError: ``figure`` is neither ``"png"`` nor ``"none"``.
     """
     source, is_path, origin = _source(scenario)
     traces, metrics, stops = _eccentric.run(
-        source, is_path, origin, None if out is None else os.fspath(out)
+        source, is_path, origin, None if out is None else os.fspath(out), figure
     )
     pd = _pandas()
     frames: Dict[str, Any] = {}

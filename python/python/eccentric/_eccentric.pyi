@@ -335,7 +335,11 @@ class HarmonicAfc(VelocityCompensator):
         amplitude limit per order (N m), both infinite by default."""
 
 def run(
-    source: str, is_path: bool, origin: str, out: Optional[str] = None
+    source: str,
+    is_path: bool,
+    origin: str,
+    out: Optional[str] = None,
+    figure: Literal["png", "none"] = "png",
 ) -> Tuple[
     List[Tuple[str, List[str], List[bytearray]]],
     str,
