@@ -26,6 +26,20 @@ fn files_in(dir: &Path) -> Vec<String> {
     v
 }
 
+/// `eccentric run FILE --out DIR EXTRA…`, which must succeed; its standard output.
+fn run_into(file: &Path, dir: &Path, extra: &[&str]) -> String {
+    let mut args = vec![
+        "run",
+        file.to_str().unwrap(),
+        "--out",
+        dir.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    let o = eccentric(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
 #[test]
 fn run_writes_traces_metrics_and_plots() {
     let out = tempfile::tempdir().unwrap();
@@ -82,18 +96,7 @@ fn run_writes_traces_metrics_and_plots() {
 #[test]
 fn figure_none_writes_the_same_trace_and_metrics_without_a_figure() {
     let (with, without) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
-    let run = |file: &Path, dir: &Path, extra: &[&str]| {
-        let mut args = vec![
-            "run",
-            file.to_str().unwrap(),
-            "--out",
-            dir.to_str().unwrap(),
-        ];
-        args.extend_from_slice(extra);
-        let o = eccentric(&args);
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-        String::from_utf8_lossy(&o.stdout).into_owned()
-    };
+    let run = run_into;
     let file = repo("scenarios/aec-simulation.toml");
     run(&file, with.path(), &[]);
     run(&file, without.path(), &[]);
@@ -129,18 +132,7 @@ fn figure_none_writes_the_same_trace_and_metrics_without_a_figure() {
 fn trace_none_writes_only_the_metrics_and_the_same_numbers() {
     let (all, none) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
     let file = repo("scenarios/aec-simulation.toml");
-    let run = |dir: &Path, extra: &[&str]| {
-        let mut args = vec![
-            "run",
-            file.to_str().unwrap(),
-            "--out",
-            dir.to_str().unwrap(),
-        ];
-        args.extend_from_slice(extra);
-        let o = eccentric(&args);
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-        String::from_utf8_lossy(&o.stdout).into_owned()
-    };
+    let run = |dir: &Path, extra: &[&str]| run_into(&file, dir, extra);
     let table_all = run(all.path(), &[]);
     // A traced run first in the folder: its CSV and PNG must go.
     run(none.path(), &[]);
