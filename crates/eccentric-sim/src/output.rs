@@ -502,8 +502,9 @@ pub enum Figures {
     #[default]
     Png,
     /// None: the CSVs and `metrics.json` alone. Drawing and compressing a figure is about
-    /// a fifth of a short run's process (the Fig. 2 run: 4-5 ms of 22 ms CPU), which a
-    /// script that runs many scenarios and reads only the numbers need not pay.
+    /// a third of a short run's process (the Fig. 2 run: 22 ms CPU with it, 15 ms
+    /// without), which a script that runs many scenarios and reads only the numbers need
+    /// not pay.
     None,
 }
 
