@@ -502,7 +502,7 @@ pub enum Figures {
     #[default]
     Png,
     /// None: the CSVs and `metrics.json` alone. Drawing and compressing a figure is about
-    /// a third of a short run's process (the Fig. 2 run: 22 ms CPU with it, 15 ms
+    /// 30 % of a short run's process (the Fig. 2 run: 22-24 ms CPU with it, 15-17 ms
     /// without), which a script that runs many scenarios and reads only the numbers need
     /// not pay.
     None,
