@@ -96,11 +96,10 @@ fn run_writes_traces_metrics_and_plots() {
 #[test]
 fn figure_none_writes_the_same_trace_and_metrics_without_a_figure() {
     let (with, without) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
-    let run = run_into;
     let file = repo("scenarios/aec-simulation.toml");
-    run(&file, with.path(), &[]);
-    run(&file, without.path(), &[]);
-    let table = run(&file, without.path(), &["--figure", "none"]);
+    run_into(&file, with.path(), &[]);
+    run_into(&file, without.path(), &[]);
+    let table = run_into(&file, without.path(), &["--figure", "none"]);
     assert_eq!(
         files_in(without.path()),
         [".eccentric-outputs", "aec.csv", "metrics.json"]
@@ -111,7 +110,7 @@ fn figure_none_writes_the_same_trace_and_metrics_without_a_figure() {
         assert!(read(with.path()) == read(without.path()), "{f} differs");
     }
     let two = tempfile::tempdir().unwrap();
-    run(
+    run_into(
         &repo("scenarios/afc-fig11.toml"),
         two.path(),
         &["--figure", "none", "-q"],

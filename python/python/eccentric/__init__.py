@@ -21,7 +21,7 @@ from __future__ import annotations
 import json
 import os
 from dataclasses import dataclass, field
-from typing import Any, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple, Union
+from typing import Any, Dict, Iterable, List, Literal, Mapping, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
@@ -141,7 +141,7 @@ def run(
     scenario: ScenarioLike,
     *,
     out: Optional[Union[str, "os.PathLike[str]"]] = None,
-    figure: str = "png",
+    figure: Literal["png", "none"] = "png",
 ) -> Result:
     """Runs every compensator of a scenario (in parallel, the GIL released).
 
