@@ -48,7 +48,8 @@ pub(super) const SCENARIOS: &[&str] = &[
 ];
 
 /// Table II as printed: `[profile][AEC, PI][quantifier]`, the quantifiers in the order of
-/// [`QUANTIFIERS`].
+/// [`QUANTIFIERS`]. The first column, printed "EAC", is the AEC (see
+/// `docs/errata.md#aec-17`).
 const PAPER_TABLE2: [[[f64; 7]; 2]; 4] = [
     [
         [0.4326, 0.0792, 0.0089, 0.5976, 469.0, 0.4819, 0.0023],
@@ -88,13 +89,16 @@ const INTEGRAL_ROW: usize = 4;
 /// Table II's row of the mean command.
 const MEAN_U_ROW: usize = 5;
 
-/// The number of samples Table II's "∫u²" sums over (see the claim that checks it).
+/// The number of samples Table II's "∫u²" sums over (see the claim that checks it, and
+/// `docs/errata.md#aec-18`).
 const TABLE2_SAMPLES: f64 = 2000.0;
 
-/// The frequency at which the paper reads the gap between the sensitivities (Fig. 7).
+/// The frequency at which the paper reads the gap between the sensitivities (Fig. 7); not
+/// the disturbance's `ω · 40 = 7.74 rad/s` at 40 rad/s (see `docs/errata.md#aec-16`).
 const FIG7_FREQUENCY: f64 = 4.8;
 
-/// The dimensionless eccentricity frequency the paper states (Sec. IV-B.1, ω = 3/15).
+/// The dimensionless eccentricity frequency the paper states (Sec. IV-B.1, ω = 3/15; with
+/// `n = 15.5` it is 0.1935, `docs/errata.md#aec-7`).
 const PAPER_OMEGA: f64 = 0.2;
 
 /// Table I's total inertia at the motor (kg m²), which the compensators use.
@@ -464,7 +468,8 @@ fn rig_figures(results: &Results) -> Measured<[Measurement; 3]> {
             100.0 * (TABLE1_J - j) / TABLE1_J
         ),
     );
-    // The disturbance amplitude: what Fig. 5's 12 % and Table II's variance of u imply.
+    // The disturbance amplitude: what Fig. 5's 12 % and Table II's variance of u imply
+    // (the choice of ε: `docs/errata.md#aec-12`).
     let (jc, _, kp, ki) = table2_gains(results)?;
     let (_, _, lambda_12) = fig5_amplitude_reading(results)?;
     let eps = rig.modulation();
@@ -614,7 +619,8 @@ fn fig5(results: &Results, out: &mut Out) -> Measured<[Measurement; 4]> {
             100.0 * rel
         ),
     );
-    // The period of ẑ1 in angle, as the paper reads ω off Fig. 5.
+    // The period of ẑ1 in angle, as the paper reads ω off Fig. 5: its formula, not its
+    // `T = 1.6π` (see `docs/errata.md#aec-15`).
     let z1 = column(trace, "disturbance_estimate")?;
     let x = column(trace, "position")?;
     let t = trace.t();
@@ -782,6 +788,7 @@ fn fig7_claims() -> [ClaimSpec; 3] {
                 joiner: "; ",
             },
         },
+        // Marked ❌ on purpose: 4.8 rad/s is not ω · 40 (`docs/errata.md#aec-16`).
         ClaimSpec {
             source: "Sec. IV-C, Fig. 8".into(),
             statement: format!(
@@ -948,7 +955,7 @@ fn fig7(results: &Results, out: &mut Out) -> Measured<[Measurement; 3]> {
 }
 
 /// Our seven Table II quantifiers of one run over `[a, b]`, with `∫u²` as the paper's
-/// sum over 2000 samples, `2000 · mean(u²)`.
+/// sum over 2000 samples, `2000 · mean(u²)` (see `docs/errata.md#aec-18`).
 fn table2_row(q: &Quantifiers) -> [f64; 7] {
     let mean_u2 = q.mean_u * q.mean_u + q.u_variance;
     [
@@ -1069,7 +1076,8 @@ fn table2_claim(p: usize, i: usize) -> ClaimSpec {
 }
 
 /// Measures [`table2_claims`] (our AEC/PI ratio of each cell), writes the side-by-side
-/// table and draws Fig. 8.
+/// table and draws Fig. 8. The window is each scenario's `table2` (`docs/errata.md#aec-19`);
+/// the PI has the friction feedforward, `pi_no_ff` not (`docs/errata.md#aec-20`).
 fn table2(results: &Results, out: &mut Out) -> Measured<[Measurement; TABLE2_CELLS]> {
     let mut cells = Vec::with_capacity(TABLE2_CELLS);
     let mut md = String::new();
@@ -1172,6 +1180,7 @@ fn table2(results: &Results, out: &mut Out) -> Measured<[Measurement; TABLE2_CEL
         );
         if p == 1 {
             fig8(results, out, aec, pi, b)?;
+            // Table II's mean command against Table I's friction (`docs/errata.md#aec-21`).
             let rig = rig(&res.scenario)?;
             let f40 = rig.friction.steady_state_force(40.0);
             out.notes.push(format!(

@@ -188,7 +188,9 @@ fn claims(model: Option<&ContinuousAec>) -> [ClaimSpec; 5] {
     ]
 }
 
-/// The sample times the sampled loop is compared to the continuous one at (s).
+/// The sample times the sampled loop is compared to the continuous one at (s): the paper
+/// gives none, and this shows the scenario's 1 ms does not matter (see
+/// `docs/errata.md#aec-5`).
 const SAMPLE_TIMES: [f64; 3] = [1e-3, 5e-4, 2.5e-4];
 
 /// Measures [`claims`] on the run's `trace`, in their order, and the theory figure's
@@ -249,7 +251,8 @@ fn measure(
         ),
     };
     // Theorem 1 along a finely integrated continuous trajectory, and the same pass's
-    // θ̂ and V for the figure and the comparison with the sampled loop.
+    // θ̂ and V for the figure and the comparison with the sampled loop (the error
+    // equations behind it: `docs/errata.md#aec-2`).
     let steps = (t_end * 20_000.0).round() as usize;
     let mut series_t = Vec::new();
     let mut series_theta = Vec::new();

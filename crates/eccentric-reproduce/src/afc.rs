@@ -46,7 +46,8 @@ const CONTINUOUS_TEXT: &str = "Dormand–Prince, rtol 1e-13, read every 1 ms";
 /// and the time the run diverged (one that stopped).
 type SweepPoint = (f64, Option<f64>, Option<f64>);
 
-/// The σ of the robustness sweep (Fig. 12 and beyond).
+/// The σ of the robustness sweep (Fig. 12 and beyond): the paper names only 1000 and 100
+/// (see `docs/errata.md#afc-5`).
 const SIGMAS: [f64; 16] = [
     1000.0, 500.0, 300.0, 200.0, 150.0, 100.0, 70.0, 50.0, 30.0, 20.0, 15.0, 10.0, 5.0, 3.0, 2.0,
     1.0,

@@ -1623,7 +1623,8 @@ fn fig4_specs(speeds: Option<(f64, f64)>) -> [ClaimSpec; 2] {
     ]
 }
 
-/// Fig. 4: the linear design at 8 rad/s.
+/// Fig. 4: the linear design at 8 rad/s (the design of reference \[1\] as read in
+/// `docs/errata.md#rep-5`; the runs' unprinted times and starts: `docs/errata.md#rep-6`).
 fn fig4_claims(ctx: &mut Ctx<'_>) {
     let result = (|| -> Result<_, String> {
         let (res, lin) = find_run(ctx.results, FIG4, "linear")?;
@@ -1822,7 +1823,8 @@ fn fig5_specs(w: Option<f64>) -> [ClaimSpec; 4] {
     ]
 }
 
-/// Fig. 5: 2 rad/s.
+/// Fig. 5: 2 rad/s. What the figure assumed, and the largest fraction of (21) survived
+/// under the simulator's stall rule: `docs/errata.md#rep-7`.
 fn fig5_claims(ctx: &mut Ctx<'_>) {
     let result = (|| -> Result<_, String> {
         let (res, nl) = find_run(ctx.results, FIG5, "nonlinear")?;

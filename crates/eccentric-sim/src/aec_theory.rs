@@ -12,6 +12,8 @@
 //! ```
 //!
 //! does not increase along the trajectories (with `dV/dt = −k0 k1 ṽ² − s k_v k1 e²`).
+//! The printed error equations (14), (15), (17), (18) are garbled; the ones this rests on
+//! are derived again in `docs/errata.md#aec-2`.
 //!
 //! State `[x, v, v̂, ẑ1, ẑ2, θ̂]`, plant `J dv/dt = u + Λ cos(ωx + Φ)`.
 
@@ -120,7 +122,8 @@ impl ContinuousAec {
         dq[idx::THETA_HAT] = -self.gamma * v * z2h * (z1h - z1);
     }
 
-    /// The Lyapunov function `V` at `(t, state)`.
+    /// The Lyapunov function `V` at `(t, state)`, whose derivative along the flow is that
+    /// of the re-derived eq. (18) (see `docs/errata.md#aec-2`).
     pub fn lyapunov(&self, t: f64, q: &[f64]) -> f64 {
         let (z1, z2) = self.z(q[idx::X]);
         let e = self.reference.at(t).velocity - q[idx::V];

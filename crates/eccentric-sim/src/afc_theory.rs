@@ -219,7 +219,9 @@ impl ContinuousAfc {
     }
 
     /// The nominal parameters: `θ*` such that `wᵀθ* = −d` (the command that cancels the
-    /// disturbance), for a single-harmonic fundamental `Λ cos(α + Φ)`.
+    /// disturbance), for a single-harmonic fundamental `Λ cos(α + Φ)`. The minus sign is the
+    /// crate's `y = P[u + d]` against the paper's `y = P[u − d]` (see
+    /// `docs/errata.md#afc-1`).
     pub fn nominal_parameters(&self) -> Option<[f64; 2]> {
         match self.series.harmonics.as_slice() {
             [h] if h.order == 1 && self.series.frequency == 1.0 => {

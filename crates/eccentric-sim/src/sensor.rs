@@ -100,6 +100,8 @@ impl Sensor {
         let c = self.config;
         let mut position = true_signals.position + self.gaussian(c.position_noise);
         if let Some(counts) = c.encoder_counts {
+            // One count is 2π/counts: 52.4 µrad for the AEC rig's 120 000, not the paper's
+            // "0.52 µrad" (see `docs/errata.md#aec-13`).
             let q = core::f64::consts::TAU / counts as f64;
             position = (position / q).floor() * q;
         }
@@ -137,7 +139,7 @@ mod tests {
         });
         let q = core::f64::consts::TAU / 120_000.0;
         // Resolution of the paper's encoder: 52 µrad ("0.52 µrad" in the paper is a misprint
-        // for 2π/120000 = 52.4 µrad).
+        // for 2π/120000 = 52.4 µrad; see `docs/errata.md#aec-13`).
         assert!((q - 52.36e-6).abs() < 1e-8);
         let m = s.measure(0.0, &at(10.5 * q, 0.0));
         assert!((m.position - 10.0 * q).abs() < 1e-15);

@@ -187,7 +187,7 @@
 //! The paper gives no initial conditions. The first call to `update` sets `v̂` to the
 //! measured velocity (so the observer starts without a velocity error) and converts the
 //! initial `θ̂` of [`AecState`] into `φ̂` with that velocity; the first command is then
-//! computed without integrating anything.
+//! computed without integrating anything (see `docs/errata.md#aec-5`).
 //!
 //! ## Velocity reversals on plants whose disturbance follows the sign of the velocity
 //!

@@ -64,6 +64,9 @@
 //!
 //! ## Sampling (how the algebraic loop is resolved)
 //!
+//! The paper is continuous-time and gives no sample time or discretisation; this section
+//! is the choice made (see `docs/errata.md#afc-6`).
+//!
 //! The compensator runs every `h` seconds; its command is held (zero-order hold) until
 //! the next sample. The output `y_k` it receives at `t_k` is measured *before* the new
 //! command is applied, so it reflects the command `u_{k−1}` held over the last interval.
@@ -173,7 +176,7 @@ pub struct AfcParams<T, const N: usize> {
     /// The adaptation law.
     pub algorithm: Algorithm,
     /// Lead `ℓ` (s) of the command's phase: `u_k = w(α_k + ω_k ℓ)ᵀθ`; `h/2` centres the
-    /// held command on its interval. At least 0.
+    /// held command on its interval (not in the paper, `docs/errata.md#afc-6`). At least 0.
     pub command_lead: T,
 }
 

@@ -30,16 +30,19 @@
 //! * Footnote 2 of the AEC paper prints `g(v) = F_C + (F_S − F_C) e^{(v/v0)²}`, which
 //!   grows without bound with the speed. The LuGre paper it cites has `e^{−(v/v0)²}`,
 //!   which falls from `F_S` at rest to `F_C` in sliding; that is what is implemented
-//!   (tested: `g(0) = F_S`, `g(v0) = F_C + (F_S − F_C)/e`, `g → F_C`).
+//!   (tested: `g(0) = F_S`, `g(v0) = F_C + (F_S − F_C)/e`, `g → F_C`;
+//!   `docs/errata.md#aec-10`).
 //! * Table I prints the units of `σ0` and `σ1` swapped (`σ0 = 260 N m s/rad`,
 //!   `σ1 = 0.6 N m/rad`). From (37), `σ0 η` is a torque with `η` in rad, so `σ0` is a
 //!   stiffness in N m/rad, and `σ1 dη/dt` one with `dη/dt` in rad/s, so `σ1` is a
-//!   damping in N m s/rad. The values are used as printed, with the units corrected.
+//!   damping in N m s/rad. The values are used as printed, with the units corrected
+//!   (`docs/errata.md#aec-9`).
 //! * Eq. (44) prints the feedforward's bristle dynamics with `μ0` in the denominator,
 //!   `dη̂/dt = v_d − σ0 |v_d| η̂ / μ0`. With the *un-normalised* `σ0` of (37)–(38) that
 //!   mixes the normalised model (34) with the torque model (38): its steady state would
 //!   be `F̂ = μ0 sign(v_d)`, not the Coulomb level. It is read as (38) with `F_C` (or, the
-//!   same thing, as (34) with the normalised `σ̄0 / μ0 = σ0 / F_C`).
+//!   same thing, as (34) with the normalised `σ̄0 / μ0 = σ0 / F_C`;
+//!   `docs/errata.md#aec-11`).
 //!
 //! ## Properties (tested below)
 //!
@@ -89,7 +92,8 @@
 //! simulator's scenarios do) would, with `η̂(0) = 0`, command `σ1 v_d(0)` (18 N m at
 //! 30 rad/s with Table I) on its first sample. So the first call to `update` starts `η̂`
 //! in its steady state `η_ss(v_d(0))`, which equals the paper's `η̂(0) = 0` whenever
-//! `v_d(0) = 0`; [`FrictionFeedforwardState::with_eta`] gives any other start.
+//! `v_d(0) = 0`; [`FrictionFeedforwardState::with_eta`] gives any other start
+//! (see `docs/errata.md#aec-12`).
 //!
 //! ## Using it with a compensator
 //!
@@ -202,7 +206,8 @@ impl<T: Float> LuGre<T> {
     }
 
     /// The friction level `g(v) = F_C + (F_S − F_C) e^{−(v/v0)²}` (N m); `F_C` without
-    /// the Stribeck effect.
+    /// the Stribeck effect. The exponent is negative, against footnote 2's print (see
+    /// `docs/errata.md#aec-10`).
     ///
     /// Past `(v/v0)² > −ln(MIN_POSITIVE)` (about 708 in f64, 87 in f32: 0.27 rad/s at
     /// the rig's `v0` of 0.01 rad/s) the exponential is below the smallest normal number

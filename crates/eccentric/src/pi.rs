@@ -8,6 +8,10 @@
 //! `T(s) = 1/(J s + H(s))` (45): a PI attenuates slow disturbances (small `T` at low
 //! frequency), which is why the paper finds it competitive with the AEC at low speed.
 //!
+//! Table II's PI is read as eq. (42) with `H(s) = k_P + k_I/s`: it has the same friction
+//! feedforward `F̂` as the AEC, added outside this regulator (`FrictionCompensated`); the
+//! paper does not say (see `docs/errata.md#aec-20`).
+//!
 //! ## Discretisation
 //!
 //! Sampled every `h` seconds, with a backward-Euler integrator so that the current error

@@ -79,7 +79,8 @@
 //! plant `P0 = β g(τ0) λ/(1 − e^{Aτ0} λ)` by the coprime factorisation `N = λ`,
 //! `D = (1 − e^{Aτ0}λ)/(β g(τ0))` is the same controller.) Away from `ω0` the loop seen by
 //! the outer controller is no longer `λ`; below about half the standard speed it is
-//! unstable (the simulator's report measures where).
+//! unstable (the simulator's report measures where). This reading of \[1\] is ours (see
+//! `docs/errata.md#rep-5`).
 //!
 //! ## The outer loop: repetitive control, eq. (11)
 //!
@@ -125,7 +126,7 @@
 //! The paper gives no initial conditions. The first `update` fills the delay lines as if
 //! the loop had been at rest at the first measured speed `ω_0` (past speeds, references,
 //! memory and `ũ` all equal to `ω_0`, `d̂ = 0`), so a reference that starts away from
-//! `ω_0` is a step that `K1` shapes.
+//! `ω_0` is a step that `K1` shapes (see `docs/errata.md#rep-6`).
 //!
 //! ## Assumption A3 and faults
 //!
@@ -224,7 +225,8 @@ pub enum InnerLoop<T> {
         /// interval prediction (assumption A3 guard).
         min_speed: T,
     },
-    /// The linear design: eq. (7) with the factors frozen at a standard speed.
+    /// The linear design: eq. (7) with the factors frozen at a standard speed (the reading
+    /// of the paper's reference \[1\], `docs/errata.md#rep-5`).
     Linear {
         /// The standard speed `ω0` (rad/s); the paper compares against 20 rad/s.
         standard_speed: T,

@@ -26,7 +26,8 @@
 //! Eq. (14) prints `Δũ = 1 − λ + (1 − λ)² K̄1 = (1 − λ) K1`, one factor `1 − λ` more than
 //! the derivation above gives for a step. The printed polynomial is the difference of
 //! `K1` itself, the *impulse* response from `r` to `ũ`: it equals the second difference of
-//! the step-response command. Two readings follow, both offered by [`ControlPenalty`]:
+//! the step-response command (see `docs/errata.md#rep-3`). Two readings follow, both
+//! offered by [`ControlPenalty`]:
 //!
 //! * [`ControlPenalty::StepIncrements`] (used by default and in the report): `J1` of
 //!   eq. (15) penalises the step-response error samples `e_i` and the command's
@@ -54,7 +55,8 @@
 use super::DesignError;
 use nalgebra::{DMatrix, DVector};
 
-/// Which command polynomial `J1` penalises (see the module docs).
+/// Which command polynomial `J1` penalises (see the module docs and
+/// `docs/errata.md#rep-3`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum ControlPenalty {
     /// `Δũ = K1`: the increments of the step-response command (derived).

@@ -17,7 +17,8 @@
 //!
 //! An inner loop `u = (ũ − E ω)/G` linearises to `δu = (δũ − k_ω δω)/G`:
 //!
-//! * the linear design freezes `E = φ0`, `G = γ0` at the standard speed: `k_ω = φ0`;
+//! * the linear design freezes `E = φ0`, `G = γ0` at the standard speed: `k_ω = φ0` (the
+//!   reading of the paper's reference \[1\], `docs/errata.md#rep-5`);
 //! * the nonlinear one recomputes `E(ω) = e^{AΔθ/ω}`, `G(ω) = β g(Δθ/ω)`; the derivative
 //!   terms `E'ω` and `(1 − E)ω G'/G` cancel (`(1 − E)/g = −A`), leaving `k_ω = E = φ`,
 //!   `G = γ`.

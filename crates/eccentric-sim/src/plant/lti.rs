@@ -11,7 +11,7 @@
 //! The disturbance adds to the force it drives, in the same sign convention as the
 //! command: the AFC paper writes `y = P(s)[u − d]` (its eq. (6)), so its `d` is the
 //! negative of the `disturbance` column here, and a compensator that cancels it
-//! converges to `u = −disturbance`.
+//! converges to `u = −disturbance` (see `docs/errata.md#afc-1`).
 //!
 //! Between samples the simulator integrates the state with the command held; at a
 //! sample the output is read with the command of the interval that just ended
@@ -221,7 +221,8 @@ pub enum TwoMassOutput {
 /// State `[x1, ẋ1, x2, ẋ2]`. With the paper's values (`m = 1`, `k = 100`, `c = 1`) and
 /// the command on m2, the acceleration of m2 is `P(s) [u + d]` with eq. (18):
 /// `P(s) = s² (s² + 2s + 200) / ((s² + 0.382s + 38.2)(s² + 2.618s + 261.8))`, the
-/// denominator being exactly `s⁴ + 3s³ + 301s² + 200s + 10⁴` (tested); with the
+/// denominator being exactly `s⁴ + 3s³ + 301s² + 200s + 10⁴` (tested; the printed factors
+/// are rounded, and the model is the exact one: `docs/errata.md#afc-2`); with the
 /// command on m1, `y = P(s) P2(s) [u] + P(s) [d]`, `P2(s) = (s + 100)/(s² + 2s + 200)`
 /// (Fig. 13).
 #[derive(Debug, Clone, Copy, PartialEq)]

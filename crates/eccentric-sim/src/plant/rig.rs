@@ -29,7 +29,7 @@
 //! `Λ = ε F(η, v) ≈ ε (g(v) sign(v) + σ2 v)` (40)–(41): it follows the friction level, and
 //! so the *sign of the velocity*. The normal force `F_N^load` is divided by `n` in (36)
 //! (the load-side contact reflected to the motor shaft) though not in (33); the
-//! reflected form is used.
+//! reflected form is used (see `docs/errata.md#aec-8`).
 //!
 //! The trace's `disturbance` column is the position-dependent part in the convention
 //! `J dv/dt = u + d` of the compensators, `d = −ε cos(ωx + Φ) F(η, v)`, so that after
@@ -44,11 +44,13 @@
 //! force), give `ε = 0.1`, so `Λ ≈ 0.071 N m` at 30 rad/s and 0.082 N m at 40 rad/s:
 //! the size that Table II's variance of `u` at constant speed implies (a compensator
 //! that cancels `Λ cos(·)` has `var u ≈ Λ²/2 ≈ 0.0024 N² m²`, so `Λ ≈ 0.07 N m`).
-//! The reproduce report derives this choice.
+//! The reproduce report derives this choice (and `docs/errata.md#aec-12` why not
+//! Fig. 5's "12 %").
 //!
 //! Table I also prints `J = 0.0022`, while `J_m + J_l/n² = 0.00196 + 0.0125/15.5² =
 //! 0.002012` (8.5 % less). The plant uses eq. (32)'s `J_m + J_l/n²`; the rig scenarios
-//! give the compensators Table I's `J = 0.0022`, as the paper's controllers had.
+//! give the compensators Table I's `J = 0.0022`, as the paper's controllers had (see
+//! `docs/errata.md#aec-6`).
 //!
 //! ## Integration
 //!
@@ -123,7 +125,7 @@ pub struct EccentricRig {
 
 impl EccentricRig {
     /// The rig of Table I, with this module's choices for `k_S`, `F_N`, `F_Nm` (`ε = 0.1`)
-    /// and `Φ = 0`, the Stribeck curve on, at rest at `x = 0`.
+    /// and `Φ = 0`, the Stribeck curve on, at rest at `x = 0` (see `docs/errata.md#aec-12`).
     pub fn table_i() -> Self {
         Self {
             motor_inertia: 0.00196,
@@ -142,7 +144,8 @@ impl EccentricRig {
         }
     }
 
-    /// Total inertia at the motor, `J = J_m + J_l / n²` (32).
+    /// Total inertia at the motor, `J = J_m + J_l / n²` (32): 0.002012, not Table I's
+    /// printed 0.0022 (see `docs/errata.md#aec-6`).
     pub fn inertia(&self) -> f64 {
         self.motor_inertia + self.load_inertia / (self.gear_ratio * self.gear_ratio)
     }
@@ -152,13 +155,15 @@ impl EccentricRig {
         2.0 * self.cylinder_radius / (self.wheel_radius_min + self.wheel_radius_max)
     }
 
-    /// The dimensionless frequency at the motor, `ω = 2 R0 / (n (r + R))` (39).
+    /// The dimensionless frequency at the motor, `ω = 2 R0 / (n (r + R))` (39): 3/15.5 =
+    /// 0.1935, not the printed "3/15 = 0.2" (see `docs/errata.md#aec-7`).
     pub fn frequency(&self) -> f64 {
         self.load_frequency() / self.gear_ratio
     }
 
     /// Relative variation of the total normal force,
-    /// `ε = k_S (R − r)/2 · (F_N/n) / (F_Nm + F_N/n)`.
+    /// `ε = k_S (R − r)/2 · (F_N/n) / (F_Nm + F_N/n)`: `F_N` reflected by `1/n` as in (36)
+    /// and (40) (see `docs/errata.md#aec-8`).
     pub fn modulation(&self) -> f64 {
         let wheel = self.wheel_normal_force / self.gear_ratio;
         self.k_s * (self.wheel_radius_max - self.wheel_radius_min) / 2.0 * wheel
@@ -274,7 +279,8 @@ mod tests {
     #[test]
     fn paper_figures_of_the_rig() {
         let rig = EccentricRig::table_i();
-        // ω = 2 R0 / (n (r + R)) = 0.12 / (15.5 · 0.04) = 0.1935, "= 3/15 = 0.2" (39).
+        // ω = 2 R0 / (n (r + R)) = 0.12 / (15.5 · 0.04) = 0.1935, "= 3/15 = 0.2" (39)
+        // (`docs/errata.md#aec-7`).
         assert!((rig.load_frequency() - 3.0).abs() < 1e-12);
         assert!((rig.frequency() - 0.12 / 0.62).abs() < 1e-15);
         assert!((rig.frequency() - 0.2).abs() < 0.01);

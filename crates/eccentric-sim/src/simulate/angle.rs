@@ -54,7 +54,9 @@
 //! * the speed becomes negative (the shaft reverses): [`StopReason::Reversed`];
 //! * no sample has come for the trigger's `stall_timeout` seconds (the shaft stopped or
 //!   crawls): [`StopReason::Stalled`], at exactly `stall_timeout` after the last sample
-//!   (the span that would pass that instant ends there).
+//!   (the span that would pass that instant ends there). A3 itself only excludes a
+//!   reversal; the stall rule is ours, and what it does to Fig. 5 is
+//!   `docs/errata.md#rep-7`.
 //!
 //! A run may start at rest (`v = 0`): the first sample is at `t = 0`, and the command it
 //! gives must set the shaft turning. Divergence (a non-finite or too large command or

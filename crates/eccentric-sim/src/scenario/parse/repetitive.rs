@@ -315,6 +315,7 @@ pub(super) fn parse(
         Some(l) => ck.positive(&key("output_limit"), l)?,
         None => f64::INFINITY,
     };
+    // The 1 s default decides the report's Fig. 5 fraction (see `docs/errata.md#rep-7`).
     let stall_timeout = ck.positive(&key("stall_timeout"), r.stall_timeout.unwrap_or(1.0))?;
     let config = RepetitiveConfig::new(RepetitiveParams {
         model,
