@@ -9,6 +9,7 @@
 use crate::errors::{config_error_at, identify_error};
 use eccentric_sim::identify::log::{Columns, Condition};
 use eccentric_sim::identify::report::{Export, OutputSpec, identify_json, write_identification};
+use eccentric_sim::identify::reference::read_reference;
 use eccentric_sim::identify::{Options, Orders, identify_file};
 use pyo3::exceptions::PyOSError;
 use pyo3::prelude::*;
@@ -21,7 +22,7 @@ const BINS: std::ops::RangeInclusive<usize> = 2..=1_000_000;
 /// given, replaces the file's name in the result (a DataFrame's temporary file). Wrapped
 /// by `eccentric.identify`, which documents the arguments (the CLI's flags).
 #[pyfunction]
-#[pyo3(signature = (path, *, position, torque, velocity=None, time=None, sample_time=None, torque_constant=1.0, unit="unit of the torque column".to_owned(), inertia=None, counts_per_rev=None, orders=None, max_order=60, alpha=0.01, conditions=Vec::new(), compare=None, from_=None, to=None, skip_bad_rows=false, aec=true, bins=3600, export=Vec::new(), out=None, source=None))]
+#[pyo3(signature = (path, *, position, torque, velocity=None, time=None, sample_time=None, torque_constant=1.0, unit="unit of the torque column".to_owned(), inertia=None, counts_per_rev=None, orders=None, max_order=60, alpha=0.01, conditions=Vec::new(), compare=None, from_=None, to=None, skip_bad_rows=false, aec=true, bins=3600, export=Vec::new(), reference=None, out=None, source=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn identify(
     py: Python<'_>,
@@ -46,6 +47,7 @@ pub fn identify(
     aec: bool,
     bins: usize,
     export: Vec<String>,
+    reference: Option<PathBuf>,
     out: Option<PathBuf>,
     source: Option<String>,
 ) -> PyResult<String> {
@@ -68,6 +70,10 @@ pub fn identify(
     o.log.compare = compare;
     o.inertia = inertia;
     o.aec = aec;
+    o.reference = match reference {
+        Some(p) => Some(read_reference(&p).map_err(|m| config_error_at(py, "reference", &m))?),
+        None => None,
+    };
     o.orders = match orders {
         Some(v) => Orders::Given(v),
         None => Orders::Auto { max_order, alpha },

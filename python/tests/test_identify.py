@@ -60,6 +60,24 @@ def test_identify_writes_the_cli_files_only_with_out(tmp_path, cli_json):
     assert len((tmp_path / "id" / "table.csv").read_text().splitlines()) == 361
 
 
+def test_a_reference_is_set_beside_as_the_cli_does(tmp_path, cli, cli_json):
+    # The window against the CLI's identification of itself: every order in both, ratio 1.
+    ref = tmp_path / "ref.json"
+    ref.write_text(json.dumps(cli_json))
+    got = eccentric.identify(LOG, **KEYWORDS, reference=ref)
+    out = tmp_path / "cli"
+    cli("identify", str(LOG), *FLAGS, "--reference", str(ref), "--out", str(out), "-q")
+    assert got == json.loads((out / "identify.json").read_text())
+    orders = got["reference"]["orders"]
+    assert [o["order"] for o in orders] == [h["order"] for h in cli_json["harmonics"]]
+    assert all(o["ratio"] == 1.0 and o["phase_difference"] == 0.0 for o in orders)
+    bad = tmp_path / "bad.json"
+    bad.write_text("[]")
+    with pytest.raises(eccentric.ConfigError) as e:
+        eccentric.identify(LOG, **KEYWORDS, reference=bad)
+    assert e.value.field == "reference" and "`harmonics`" in str(e.value)
+
+
 def test_bad_options_name_the_keyword(cli):
     with pytest.raises(eccentric.ConfigError) as e:
         eccentric.identify(LOG, position="Position", torque="Iq", time="Time", sample_time=1e-3)

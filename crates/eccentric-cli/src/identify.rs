@@ -3,6 +3,7 @@
 use super::Failure;
 use anyhow::Context;
 use eccentric_sim::identify::log::{Columns, Condition};
+use eccentric_sim::identify::reference::read_reference;
 use eccentric_sim::identify::report::{Export, OutputSpec, summary, write_identification};
 use eccentric_sim::identify::{Options, Orders, identify_file};
 use std::path::PathBuf;
@@ -72,6 +73,9 @@ pub struct Args {
     /// Do not run the AEC observer diagnostic.
     #[arg(long)]
     no_aec: bool,
+    /// An earlier identify.json to set the harmonics beside, order by order.
+    #[arg(long, value_name = "IDENTIFY_JSON")]
+    reference: Option<PathBuf>,
     /// Output folder (created if needed; written only if everything succeeded).
     #[arg(long, short)]
     out: PathBuf,
@@ -103,6 +107,10 @@ pub fn run(a: &Args) -> Result<(), Failure> {
     o.log.compare = a.compare.clone();
     o.inertia = a.inertia;
     o.aec = !a.no_aec;
+    o.reference = match &a.reference {
+        Some(p) => Some(read_reference(p).map_err(|m| input(format!("--reference: {m}")))?),
+        None => None,
+    };
     o.orders = match &a.orders {
         Some(v) => Orders::Given(v.clone()),
         None => Orders::Auto {

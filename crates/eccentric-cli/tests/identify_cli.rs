@@ -120,6 +120,98 @@ fn identifies_the_shared_speed_log_with_every_export_and_the_scenario_runs() {
     assert!(files_in(&run_dir).contains(&"pi.csv".to_owned()));
 }
 
+/// The two real logs against each other: the quasi-static map identified, then the speed
+/// log with the authors' table on set beside it (`--reference`). The table was made from
+/// such a map, so where both see an order clearly the current carries the map's
+/// amplitude (README: order 18 at 0.042 A in both) at nearly its phase.
+#[test]
+fn the_speed_log_with_the_table_on_carries_the_map_s_cogging() {
+    let out = tempfile::tempdir().unwrap();
+    let columns = [
+        "--position",
+        "Position",
+        "--velocity",
+        "Velocity",
+        "--torque",
+        "Iq",
+        "--time",
+        "Time",
+        "--unit",
+        "A",
+        "--no-aec",
+        "-q",
+    ];
+    let map = out.path().join("map");
+    let mut args = vec![
+        "identify",
+        repo_str("data/odri-cogging/stopped_data.csv"),
+        "--out",
+        map.to_str().unwrap(),
+    ];
+    args.extend(columns);
+    let o = eccentric(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let reference = map.join("identify.json");
+    let on = out.path().join("on");
+    let mut args = vec![
+        "identify",
+        repo_str("data/odri-cogging/speed_test1.csv"),
+        "--where",
+        "Function Activated=1",
+        "--reference",
+        reference.to_str().unwrap(),
+        "--out",
+        on.to_str().unwrap(),
+    ];
+    args.extend(columns);
+    let o = eccentric(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(on.join("identify.json")).unwrap()).unwrap();
+    let orders = json["reference"]["orders"].as_array().unwrap();
+    let at = |k: u64| orders.iter().find(|o| o["order"] == k).unwrap();
+    for k in [18, 36] {
+        let ratio = at(k)["ratio"].as_f64().unwrap();
+        let phase = at(k)["phase_difference"].as_f64().unwrap();
+        assert!((0.9..1.1).contains(&ratio), "order {k}: ratio {ratio}");
+        assert!(phase.abs() < 0.3, "order {k}: phase difference {phase}");
+        assert_eq!(at(k)["intervals_overlap"], true, "order {k}");
+    }
+    assert_eq!(json["reference"]["unit"], "A");
+    let report = std::fs::read_to_string(on.join("report.md")).unwrap();
+    for part in ["## What it finds", "## Against `", "| 18 | "] {
+        assert!(report.contains(part), "{part}");
+    }
+
+    // A reference that is not an identify.json: exit 2, its place named, nothing written.
+    let bad = out.path().join("bad.json");
+    std::fs::write(&bad, "{\"harmonics\": [{\"order\": 0}]}").unwrap();
+    let refused = out.path().join("refused");
+    let mut args = vec![
+        "identify",
+        repo_str("data/odri-cogging/stopped_data.csv"),
+        "--reference",
+        bad.to_str().unwrap(),
+        "--out",
+        refused.to_str().unwrap(),
+    ];
+    args.extend(columns);
+    let o = eccentric(&args);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("--reference")
+            && err.contains("bad.json")
+            && err.contains("harmonics[0].order"),
+        "{err}"
+    );
+    assert!(!refused.exists());
+}
+
+fn repo_str(p: &str) -> &'static str {
+    Box::leak(repo(p).to_string_lossy().into_owned().into_boxed_str())
+}
+
 /// Runs identify on `text` (as `log.csv`) with `extra` flags and the usual columns;
 /// checks exit code 2, no output folder, and that stderr contains each of `expect`.
 fn refused(text: &[u8], extra: &[&str], expect: &[&str]) {

@@ -73,13 +73,17 @@ ScenarioLike = Union[str, "os.PathLike[str]", Mapping[str, Any]]
 def _source(scenario: ScenarioLike) -> Tuple[str, bool, str]:
     """``(text_or_path, is_path, origin)`` of a scenario argument.
 
-    A ``str`` is TOML text if it contains a newline or ``=``, else a path.
+    A ``str`` without a newline that names an existing file is a path (so a folder
+    named ``gamma=5`` is no trap); any other ``str`` is TOML text if it contains a
+    newline or ``=``, else a path.
     """
     if isinstance(scenario, Mapping):
         return _eccentric.toml_from_dict(dict(scenario)), False, "<dict>"
     if isinstance(scenario, os.PathLike):
         return os.fspath(scenario), True, os.fspath(scenario)
     if isinstance(scenario, str):
+        if "\n" not in scenario and os.path.isfile(scenario):
+            return scenario, True, scenario
         if "\n" in scenario or "=" in scenario:
             return scenario, False, "<string>"
         return scenario, True, scenario
@@ -288,6 +292,7 @@ def identify(
     aec: bool = True,
     bins: int = 3600,
     export: Sequence[str] = (),
+    reference: Optional[PathLike] = None,
     out: Optional[PathLike] = None,
 ) -> Dict[str, Any]:
     """Identifies the position-periodic disturbance in a drive's log, as
@@ -316,6 +321,8 @@ def identify(
         aec: run the AEC observer diagnostic (``--no-aec`` is ``aec=False``).
         bins, export: rows of ``table.csv`` and the exports (``"odrive"``, ``"moteus"``,
             ``"c"``, ``"scenario"``), written only with ``out``.
+        reference: an earlier ``identify.json`` to set the harmonics beside, order by
+            order (the result's ``reference``; ``--reference``).
         out: a folder to write everything ``eccentric identify --out`` writes; nothing
             is written without it.
 
@@ -357,6 +364,7 @@ def identify(
         aec=aec,
         bins=bins,
         export=list(export),
+        reference=None if reference is None else os.fspath(reference),
         out=None if out is None else os.fspath(out),
     )
     if isinstance(log, (str, os.PathLike)):

@@ -387,6 +387,7 @@ def identify(
     aec: bool = True,
     bins: int = 3600,
     export: List[str] = ...,
+    reference: Optional[str] = None,
     out: Optional[str] = None,
     source: Optional[str] = None,
 ) -> str: ...

@@ -14,7 +14,8 @@
 //! One module per step: [`log`] reads and selects the rows, [`samples`] turns them into
 //! the model's columns, [`moments`] gathers the sufficient statistics in one pass,
 //! [`model`] fits and gives the intervals, [`select`] picks the orders, [`aec`] runs the
-//! observer, [`export`] writes and reads the tables, [`report`] writes the report.
+//! observer, [`reference`] sets the result beside an earlier one, [`export`] writes and
+//! reads the tables, [`report`] writes the report.
 //!
 //! ## Sign convention
 //!
@@ -83,6 +84,7 @@ pub mod export;
 pub mod log;
 pub mod model;
 pub mod moments;
+pub mod reference;
 pub mod report;
 pub mod samples;
 pub mod select;
@@ -121,6 +123,8 @@ pub struct Options {
     pub confidence: f64,
     /// Run the AEC observer diagnostic.
     pub aec: bool,
+    /// An earlier identification to set the harmonics beside ([`reference`]).
+    pub reference: Option<reference::Reference>,
 }
 
 impl Options {
@@ -147,6 +151,7 @@ impl Options {
             reversal_band: 1e-3,
             confidence: 0.95,
             aec: true,
+            reference: None,
         }
     }
 
@@ -250,6 +255,8 @@ pub struct Identification {
     pub aec: Result<aec::AecDiagnostic, String>,
     /// The comparison, if asked for.
     pub comparison: Option<Comparison>,
+    /// The harmonics beside a reference identification's, if one was given.
+    pub reference: Option<reference::Against>,
     /// The torque constant applied.
     pub torque_constant: f64,
     /// Warnings for the user.
@@ -560,6 +567,10 @@ fn conclude(
             })
         }
     };
+    let against = o
+        .reference
+        .as_ref()
+        .map(|r| reference::against(&final_fit, r));
     let mut full_sorted = full;
     full_sorted.harmonics.sort_by_key(|h| h.order);
     Ok(Identification {
@@ -577,6 +588,7 @@ fn conclude(
         folded,
         aec,
         comparison,
+        reference: against,
         torque_constant: o.log.torque_constant,
         warnings,
     })

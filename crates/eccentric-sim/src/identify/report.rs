@@ -4,6 +4,7 @@
 
 use super::export;
 use super::model::{Fit, Harmonic, NUISANCE_NAMES};
+use super::reference::{Against, OrderAgainst};
 use super::{Identification, estimate_json};
 use crate::output::{OutputError, Written, io, write_all_or_nothing};
 use crate::plot::{PanelPlot, PlotError, Series, register_font, write_png};
@@ -146,6 +147,21 @@ pub fn identify_json(id: &Identification, unit: &str) -> Value {
             }).collect::<Vec<_>>(),
         });
     }
+    if let Some(r) = &id.reference {
+        v["reference"] = json!({
+            "path": r.path.display().to_string(),
+            "source": r.source,
+            "unit": r.unit,
+            "orders": r.orders.iter().map(|o| json!({
+                "order": o.order,
+                "amplitude": o.here.map(|h| h.0),
+                "reference_amplitude": o.there.map(|t| t.0),
+                "ratio": o.ratio(),
+                "phase_difference": o.phase_difference(),
+                "intervals_overlap": o.overlap(),
+            })).collect::<Vec<_>>(),
+        });
+    }
     v["warnings"] = json!(id.warnings);
     v
 }
@@ -267,9 +283,222 @@ pub fn summary(id: &Identification, unit: &str) -> String {
             s.push('\n');
         }
     }
+    if let Some(r) = &id.reference {
+        let _ = writeln!(s, "against {}: {}", r.path.display(), against_line(r));
+    }
     for w in &id.warnings {
         let _ = writeln!(s, "warning: {w}");
     }
+    s
+}
+
+fn gcd(a: u32, b: u32) -> u32 {
+    if b == 0 { a } else { gcd(b, a % b) }
+}
+
+/// The orders, the first eight of them when there are more.
+fn orders_list(orders: &[u32]) -> String {
+    let v: Vec<String> = orders.iter().take(8).map(u32::to_string).collect();
+    match orders.len() {
+        n if n > 8 => format!("{} and {} more", v.join(", "), n - 8),
+        _ => v.join(", "),
+    }
+}
+
+/// The comparison with a reference in one sentence: how many orders both see, how far
+/// their amplitudes and phases are apart.
+fn against_line(r: &Against) -> String {
+    let both: Vec<&OrderAgainst> = r.orders.iter().filter(|o| o.ratio().is_some()).collect();
+    let only_here: Vec<u32> = r
+        .orders
+        .iter()
+        .filter(|o| o.there.is_none())
+        .map(|o| o.order)
+        .collect();
+    let only_there: Vec<u32> = r
+        .orders
+        .iter()
+        .filter(|o| o.here.is_none())
+        .map(|o| o.order)
+        .collect();
+    let mut s = format!("{} order(s) significant in both", both.len());
+    if !both.is_empty() {
+        let ratios = both.iter().filter_map(|o| o.ratio());
+        let (lo, hi) = ratios.fold((f64::INFINITY, 0.0f64), |(lo, hi), x| {
+            (lo.min(x), hi.max(x))
+        });
+        let phase = both
+            .iter()
+            .filter_map(|o| o.phase_difference())
+            .fold(0.0f64, |m, x| m.max(x.abs()));
+        let overlapping = both.iter().filter(|o| o.overlap() == Some(true)).count();
+        let _ = write!(
+            s,
+            ", amplitude here/there {lo:.3} … {hi:.3} (intervals overlap at {overlapping} of {}), phases at most {phase:.3} rad apart",
+            both.len()
+        );
+    }
+    if !only_here.is_empty() {
+        let _ = write!(s, "; only here: {}", orders_list(&only_here));
+    }
+    if !only_there.is_empty() {
+        let _ = write!(s, "; only there: {}", orders_list(&only_there));
+    }
+    s
+}
+
+/// What the identification finds, in sentences computed from it: the orders that stand
+/// out, their family, the ripple against the residual, what the comparison column
+/// changes, and how a reference differs.
+fn findings(id: &Identification, unit: &str) -> String {
+    let f = &id.fit;
+    let mut s = String::from("## What it finds\n\n");
+    let h = &f.harmonics;
+    if h.is_empty() {
+        let _ = writeln!(
+            s,
+            "No order stands out of the noise ({}): the log shows no position-periodic torque that its residual (RMS {} {unit}) does not explain.\n",
+            id.selection.rule,
+            sig(f.residual_rms)
+        );
+        return s;
+    }
+    let power: f64 = h.iter().map(|x| x.amplitude * x.amplitude).sum();
+    let ripple = (power / 2.0).sqrt();
+    let _ = write!(
+        s,
+        "{} order(s) stand out of the noise. The largest is order {} at {} {unit} ({:.0} % interval [{}, {}])",
+        h.len(),
+        h[0].order,
+        sig(h[0].amplitude),
+        100.0 * f.confidence,
+        sig(h[0].amplitude_ci[0]),
+        sig(h[0].amplitude_ci[1])
+    );
+    let next: Vec<String> = h
+        .iter()
+        .skip(1)
+        .take(2)
+        .map(|x| format!("{} ({} {unit})", x.order, sig(x.amplitude)))
+        .collect();
+    if !next.is_empty() {
+        let _ = write!(s, ", then {}", next.join(" and "));
+    }
+    let _ = writeln!(
+        s,
+        ". Together they are a ripple of RMS {} {unit} (√(Σ A²/2)), {:.2} times the residual's RMS ({} {unit}).",
+        sig(ripple),
+        ripple / f.residual_rms,
+        sig(f.residual_rms)
+    );
+    if h.len() >= 2 {
+        let g = gcd(h[0].order, h[1].order);
+        if g > 1 {
+            let family: Vec<u32> = h.iter().map(|x| x.order).filter(|k| k % g == 0).collect();
+            let share: f64 = h
+                .iter()
+                .filter(|x| x.order % g == 0)
+                .map(|x| x.amplitude * x.amplitude)
+                .sum::<f64>()
+                / power;
+            let _ = writeln!(
+                s,
+                "The two largest share the divisor {g}: {:.1} % of the ripple's power is in multiples of {g} (orders {}).",
+                100.0 * share,
+                orders_list(&family)
+            );
+        }
+    }
+    s.push('\n');
+    if let Some(c) = &id.comparison
+        && let Some((first, rest)) = c.parts.split_first()
+    {
+        let top: Vec<u32> = h.iter().take(3).map(|x| x.order).collect();
+        let amplitude = |p: &super::Part, k: u32| {
+            p.fit
+                .harmonics
+                .iter()
+                .find(|x| x.order == k)
+                .map(|x| x.amplitude)
+        };
+        let speed = |p: &super::Part, k: u32| p.speed_ripple.get(k as usize - 1).copied();
+        for p in rest {
+            let _ = write!(
+                s,
+                "From `{col} = {a}` to `{col} = {b}`:",
+                col = c.column,
+                a = first.value,
+                b = p.value
+            );
+            let mut carried = true;
+            let mut any = false;
+            for &k in &top {
+                let (Some(t0), Some(t1), Some(v0), Some(v1)) = (
+                    amplitude(first, k),
+                    amplitude(p, k),
+                    speed(first, k),
+                    speed(p, k),
+                ) else {
+                    continue;
+                };
+                any = true;
+                carried &= t1 > t0 && v1 < v0;
+                let _ = write!(
+                    s,
+                    " at order {k} the torque amplitude goes from {} to {} {unit} (×{:.2}) and the speed ripple from {} to {} rad/s (×{:.2});",
+                    sig(t0),
+                    sig(t1),
+                    t1 / t0,
+                    sig(v0),
+                    sig(v1),
+                    v1 / v0
+                );
+            }
+            if any && carried {
+                s.push_str(
+                    " at each, the torque carries what the speed no longer shows, as a compensation in the torque does.",
+                );
+            }
+            s.push_str("\n\n");
+        }
+    }
+    if let Some(r) = &id.reference {
+        let _ = writeln!(s, "Against `{}`: {}.\n", r.path.display(), against_line(r));
+    }
+    s
+}
+
+fn against_md(r: &Against, unit: &str) -> String {
+    let mut s = format!("## Against `{}`\n\n", r.path.display());
+    let _ = writeln!(
+        s,
+        "The reference identified `{}` (unit: {}; this log: {unit}). Ratio: amplitude here over there; phase difference: here minus there, wrapped to (−π, π], meaningful if both logs share the encoder's zero. A `—` is an order not significant in that identification.\n",
+        r.source.as_deref().unwrap_or("an unrecorded log"),
+        r.unit.as_deref().unwrap_or("not recorded"),
+    );
+    s.push_str("| order | amplitude here | interval | amplitude there | interval | ratio | phase difference [rad] | intervals overlap |\n|---:|---:|---|---:|---|---:|---:|---|\n");
+    let cell = |x: Option<(f64, [f64; 2], f64)>| match x {
+        Some((a, ci, _)) => format!("{} | [{}, {}]", sig(a), sig(ci[0]), sig(ci[1])),
+        None => "— | —".into(),
+    };
+    for o in &r.orders {
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {} | {} | {} |",
+            o.order,
+            cell(o.here),
+            cell(o.there),
+            o.ratio().map_or("—".into(), |x| format!("{x:.3}")),
+            o.phase_difference()
+                .map_or("—".into(), |x| format!("{x:+.3}")),
+            match o.overlap() {
+                Some(true) => "yes",
+                Some(false) => "no",
+                None => "—",
+            }
+        );
+    }
+    s.push('\n');
     s
 }
 
@@ -454,6 +683,7 @@ fn report_md(id: &Identification, spec: &OutputSpec, files: &[PathBuf]) -> Strin
         "Model: `y = o + c·s + b_s·v + J dv/dt + Σ A_k cos(k x + φ_k) + e`, `y` the torque column × {} (unit: {unit}). `d(x) = Σ A_k cos(k x + φ_k)` is what a feedforward adds; the simulator's plant disturbance is `−d(x)`.\n",
         id.torque_constant
     );
+    s.push_str(&findings(id, unit));
     let _ = writeln!(
         s,
         "Orders: {}. Intervals: {:.0} %, batch means over {} blocks (ν = {}).\n",
@@ -586,6 +816,9 @@ fn report_md(id: &Identification, spec: &OutputSpec, files: &[PathBuf]) -> Strin
             s.push('\n');
         }
         s.push('\n');
+    }
+    if let Some(r) = &id.reference {
+        s.push_str(&against_md(r, unit));
     }
     if !id.warnings.is_empty() {
         s.push_str("## Warnings\n\n");
