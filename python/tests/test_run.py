@@ -64,6 +64,17 @@ def test_text_dict_and_path_give_the_same_run(in_repo):
     assert by_path.metrics == by_text.metrics
 
 
+def test_an_existing_file_is_a_path_even_with_an_equals_sign(in_repo, tmp_path):
+    # Sweep-style folder names (`gamma=5/`) must not turn a path into TOML text.
+    folder = tmp_path / "gamma=5"
+    folder.mkdir()
+    copy = folder / "fig2.toml"
+    copy.write_text(Path("scenarios/aec-simulation.toml").read_text())
+    eccentric.check(str(copy))
+    with pytest.raises(eccentric.ScenarioError):
+        eccentric.check(str(folder / "missing.toml"))
+
+
 def test_files_only_with_out(cli, in_repo, tmp_path):
     before = set(Path(".").iterdir())
     eccentric.run("scenarios/aec-simulation.toml")
