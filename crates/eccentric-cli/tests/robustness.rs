@@ -140,6 +140,58 @@ fn devices_and_fifos_are_refused_at_once() {
     assert!(stderr(&o).contains("a directory"), "{}", stderr(&o));
 }
 
+/// The files a scenario names (a disturbance file, a lookup table) and the scenario a
+/// sweep reads go through the same reader as the scenario itself: a device or a FIFO
+/// there used to block `check` or fill the memory.
+#[test]
+fn files_a_scenario_names_and_sweep_inputs_are_refused_when_not_regular() {
+    let dir = tempfile::tempdir().unwrap();
+    let fifo = dir.path().join("fifo");
+    let has_fifo = Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .is_ok_and(|s| s.success());
+    let mut names = vec!["/dev/urandom".to_owned()];
+    if has_fifo {
+        names.push(fifo.to_str().unwrap().to_owned());
+    }
+    for name in &names {
+        let disturbance = BASE.replace(
+            "frequency = 0.2\nharmonics = [{ amplitude = 0.1, phase = 3.0 }]",
+            &format!("file = \"{name}\""),
+        );
+        let table = format!(
+            "{BASE}\n[[controller]]\nname = \"lt\"\ntype = \"lookup_table\"\nkp = 0.1\nki = 1.0\n\
+             calibration = \"file\"\ntable = \"{name}\"\n"
+        );
+        for (case, text, field) in [
+            ("disturbance", disturbance, "disturbance.file"),
+            ("table", table, ".table"),
+        ] {
+            let f = write(dir.path(), &format!("{case}.toml"), &text);
+            let o = eccentric_within(&["check", f.to_str().unwrap()], Duration::from_secs(20));
+            assert_eq!(o.status.code(), Some(2), "{case} {name}: {}", stderr(&o));
+            let e = stderr(&o);
+            assert!(e.contains(field) && e.contains("not a regular file"), "{e}");
+        }
+        let out = dir.path().join("sweep");
+        let o = eccentric_within(
+            &[
+                "sweep",
+                name,
+                "--set",
+                "simulation.duration=0.1",
+                "--out",
+                out.to_str().unwrap(),
+            ],
+            Duration::from_secs(20),
+        );
+        assert_eq!(o.status.code(), Some(2), "sweep {name}: {}", stderr(&o));
+        assert!(stderr(&o).contains("not a regular file"), "{}", stderr(&o));
+        assert!(!out.exists());
+    }
+}
+
 #[test]
 fn an_input_file_beyond_the_size_cap_is_refused() {
     let dir = tempfile::tempdir().unwrap();

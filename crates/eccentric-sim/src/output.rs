@@ -104,7 +104,8 @@ pub fn add_to_manifest(dir: &Path, files: &[PathBuf]) -> Result<(), OutputError>
     std::fs::rename(&tmp, &manifest).map_err(io(&manifest))
 }
 
-/// Removes the staging folders that runs killed before they finished left in `dir`.
+/// Removes the staging folders and files that runs killed before they finished left in
+/// `dir`.
 fn remove_stale_staging(dir: &Path) -> Result<(), OutputError> {
     for entry in std::fs::read_dir(dir).map_err(io(dir))?.flatten() {
         if entry
@@ -113,7 +114,14 @@ fn remove_stale_staging(dir: &Path) -> Result<(), OutputError> {
             .starts_with(STAGING_PREFIX)
         {
             let p = entry.path();
-            std::fs::remove_dir_all(&p).map_err(io(&p))?;
+            // A folder (a run's staging) or a file (`add_to_manifest`'s, killed between
+            // its write and its rename): either would block every later run.
+            let removed = if entry.file_type().is_ok_and(|t| t.is_dir()) {
+                std::fs::remove_dir_all(&p)
+            } else {
+                std::fs::remove_file(&p)
+            };
+            removed.map_err(io(&p))?;
         }
     }
     Ok(())
@@ -818,6 +826,25 @@ mod tests {
         assert_eq!(a, "second\n");
         assert_eq!(read_manifest(dir.path()), [PathBuf::from("a.csv")]);
         assert!(staging_left(dir.path()).is_empty());
+    }
+
+    /// What killed runs leave, a staging folder and `add_to_manifest`'s staging file, is
+    /// removed by the next run's preparation, `--force` or not (a leftover file used to
+    /// make every later run fail with "Not a directory").
+    #[test]
+    fn leftovers_of_killed_runs_do_not_block_the_folder() {
+        let dir = tempfile::tempdir().unwrap();
+        write_one(dir.path(), "first\n").unwrap();
+        std::fs::create_dir_all(dir.path().join(format!("{STAGING_PREFIX}t-1/inner"))).unwrap();
+        std::fs::write(
+            dir.path().join(format!("{STAGING_PREFIX}manifest-1")),
+            "a.csv\n",
+        )
+        .unwrap();
+        prepare_output_dir(dir.path(), false).unwrap();
+        assert!(staging_left(dir.path()).is_empty());
+        write_one(dir.path(), "second\n").unwrap();
+        assert_eq!(read_manifest(dir.path()), [PathBuf::from("a.csv")]);
     }
 
     /// A symbolic link at a file's name is replaced by the file; what it points to is

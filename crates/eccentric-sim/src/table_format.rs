@@ -347,12 +347,18 @@ pub fn detect(text: &str) -> Option<Format> {
     }
 }
 
+/// The largest table file read: 64 MiB, about two million entries of `table.csv`.
+pub const MAX_TABLE_BYTES: u64 = 64 << 20;
+
 /// Reads a table file in whichever of the three formats it is.
 pub fn read_file(path: &Path) -> Result<TableFile, TableFileError> {
-    let text = std::fs::read_to_string(path).map_err(|source| TableFileError::Io {
-        path: path.to_owned(),
-        source,
-    })?;
+    // Through the scenario's reader: a device or a FIFO named as a table must not hang
+    // the run or fill the memory (issue 11).
+    let text =
+        crate::scenario::read_input(path, MAX_TABLE_BYTES).map_err(|m| TableFileError::Io {
+            path: path.to_owned(),
+            source: std::io::Error::other(m),
+        })?;
     let format = detect(&text).ok_or_else(|| {
         TableFileError::invalid(
             path,

@@ -106,7 +106,7 @@ fn wrap(a: f64) -> f64 {
 /// (`harmonics[2].phase`), or the line and column of a syntax error.
 pub fn read_reference(path: &Path) -> Result<Reference, String> {
     let at = |m: String| format!("{}: {m}", path.display());
-    let text = std::fs::read_to_string(path).map_err(|e| at(e.to_string()))?;
+    let text = crate::scenario::read_input(path, crate::scenario::MAX_INPUT_BYTES).map_err(at)?;
     let v: Value = serde_json::from_str(&text).map_err(|e| {
         format!(
             "{}:{}:{}: not JSON: {e}",

@@ -12,7 +12,9 @@
 mod parse;
 mod source;
 
-pub use source::{Document, FieldPath, ScenarioError, Segment, line_column};
+pub use source::{
+    Document, FieldPath, MAX_INPUT_BYTES, ScenarioError, Segment, line_column, read_input,
+};
 
 use crate::calibration::setup::{PreparedTable, TableSource};
 use crate::controller::{Adapted, Controller, OpenLoop, afc_controller};

@@ -52,12 +52,13 @@ const SAME: [&str; 6] = [
 
 fn read_part(dir: &Path) -> Result<Part, MergeError> {
     let path = dir.join(MANIFEST);
-    let text = std::fs::read_to_string(&path).map_err(|e| {
-        MergeError::Input(format!(
-            "{}: not a sweep folder ({e}); give the folders `eccentric sweep --out` wrote",
-            path.display()
-        ))
-    })?;
+    let text =
+        crate::scenario::read_input(&path, crate::scenario::MAX_INPUT_BYTES).map_err(|e| {
+            MergeError::Input(format!(
+                "{}: not a sweep folder ({e}); give the folders `eccentric sweep --out` wrote",
+                path.display()
+            ))
+        })?;
     let manifest: Json = serde_json::from_str(&text)
         .map_err(|e| MergeError::Input(format!("{}: {e}", path.display())))?;
     let num = |k: &str| {
@@ -201,6 +202,12 @@ fn join(parts: &[Part], csv: &Path, traces: &Path) -> Result<usize, MergeError> 
     let mut total = 0;
     for p in parts {
         let path = p.dir.join(CSV);
+        if !path.is_file() {
+            return Err(MergeError::Input(format!(
+                "{}: not a regular file; give the folders `eccentric sweep --out` wrote",
+                path.display()
+            )));
+        }
         let mut r =
             csv::Reader::from_path(&path).map_err(|e| io(&path)(std::io::Error::other(e)))?;
         let got: Vec<String> = r

@@ -465,12 +465,13 @@ pub struct Grid {
 impl Grid {
     /// Reads a scenario file and builds its grid (see [`Grid::new`]).
     pub fn from_file(file: &Path, axes: Vec<Axis>, seeds: Option<u64>) -> Result<Self, SweepError> {
-        let text = std::fs::read_to_string(file).map_err(|e| {
-            SweepError::Scenario(ScenarioError::Io {
-                file: file.to_owned(),
-                message: e.to_string(),
-            })
-        })?;
+        let text =
+            crate::scenario::read_input(file, crate::scenario::MAX_INPUT_BYTES).map_err(|e| {
+                SweepError::Scenario(ScenarioError::Io {
+                    file: file.to_owned(),
+                    message: e,
+                })
+            })?;
         Self::new(&text, file, axes, seeds)
     }
 

@@ -12,7 +12,7 @@ use super::{Check, ConstantRaw, Dispatch, dispatch, names, required};
 use crate::disturbance::{Disturbance, FrequencyProfile, Harmonic, HarmonicSeries};
 use crate::machine::{Drift, LoadStep, MachineRotor};
 use crate::scenario::PlantSpec;
-use crate::scenario::source::{Document, FieldPath, ScenarioError};
+use crate::scenario::source::{Document, FieldPath, MAX_INPUT_BYTES, ScenarioError, read_input};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 use toml::Spanned;
@@ -217,7 +217,7 @@ fn from_file(
     let path = origin
         .parent()
         .map_or_else(|| PathBuf::from(file), |d| d.join(file));
-    let text = std::fs::read_to_string(&path)
+    let text = read_input(&path, MAX_INPUT_BYTES)
         .map_err(|e| doc.error(fp, format!("cannot read {}: {e}", path.display())))?;
     let inner = Document::parse(&path, &text)?;
     let ick = Check { doc: &inner };
