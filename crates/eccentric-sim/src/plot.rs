@@ -307,13 +307,23 @@ fn draw_panel(area: &DrawingArea<Canvas<'_>, Shift>, panel: &PanelPlot) -> Resul
                 .map_err(|x| e(&x))?;
         }};
     }
+    // A logarithmic range with finite ends: with no positive value (no data at all, the
+    // floor is +∞) plotters' search for key points over an infinite range never ends.
     let positive = |lo: f64, hi: f64| {
-        let lo = if lo > 0.0 {
+        let lo = if lo > 0.0 && lo.is_finite() {
             lo
         } else {
-            hi.abs().max(1e-300) * 1e-6
+            let top = if hi.is_finite() { hi.abs() } else { 1.0 };
+            top.max(1e-300) * 1e-6
         };
-        (lo, if hi > lo { hi } else { lo * 10.0 })
+        (
+            lo,
+            if hi > lo && hi.is_finite() {
+                hi
+            } else {
+                lo * 10.0
+            },
+        )
     };
     match (panel.log_x, panel.log_y) {
         (false, false) => finish!(
@@ -502,6 +512,35 @@ mod tests {
         write_png(&path, "Figure", &[panel], 1).unwrap();
         assert!(start.elapsed().as_secs() < 60);
         assert!(std::fs::metadata(&path).unwrap().len() > 1000);
+    }
+
+    /// Logarithmic axes over series with no point (the suite's ripple-by-speed chart of a
+    /// folder without constant-speed cases) or none positive: an empty chart, quickly
+    /// (the range was +∞ and plotters looped, filling the memory).
+    #[test]
+    fn log_axes_without_positive_data_draw_an_empty_chart() {
+        let dir = tempfile::tempdir().unwrap();
+        for (name, y) in [("empty", vec![]), ("negative", vec![-1.0, 0.0])] {
+            let path = dir.path().join(format!("{name}.png"));
+            let panel = PanelPlot {
+                title: "Empty".into(),
+                x_label: "v".into(),
+                y_label: "rms".into(),
+                series: vec![Series {
+                    label: "m".into(),
+                    x: (0..y.len()).map(|i| -(i as f64)).collect(),
+                    y,
+                }],
+                log_x: true,
+                log_y: true,
+            };
+            let (tx, rx) = std::sync::mpsc::channel();
+            let p = path.clone();
+            std::thread::spawn(move || tx.send(write_png(&p, "Figure", &[panel], 1).is_ok()));
+            let drawn = rx.recv_timeout(std::time::Duration::from_secs(60));
+            assert_eq!(drawn, Ok(true), "{name}: not drawn within a minute");
+            assert!(std::fs::metadata(&path).unwrap().len() > 1000);
+        }
     }
 
     #[test]

@@ -384,7 +384,7 @@ pub fn plots(rows: &[Row], case: &str) -> (crate::plot::PanelPlot, crate::plot::
             methods.push(&r.method);
         }
     }
-    let by_speed = methods
+    let by_speed: Vec<Series> = methods
         .iter()
         .map(|m| {
             let pts: Vec<&Row> = rows
@@ -412,7 +412,11 @@ pub fn plots(rows: &[Row], case: &str) -> (crate::plot::PanelPlot, crate::plot::
         .collect();
     (
         PanelPlot {
-            title: "Ripple by speed: late-window RMS speed error".into(),
+            title: if by_speed.iter().any(|s| !s.x.is_empty()) {
+                "Ripple by speed: late-window RMS speed error".into()
+            } else {
+                "Ripple by speed: no constant-speed case (speed-*) in this suite".into()
+            },
             x_label: "speed (rad/s)".into(),
             y_label: "RMS error (rad/s)".into(),
             series: by_speed,
