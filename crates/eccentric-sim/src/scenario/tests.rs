@@ -506,3 +506,50 @@ fn lti_text(simulation: &str, plant: &str) -> String {
          [[controller]]\nname = \"open_loop\"\ntype = \"open_loop\"\n"
     )
 }
+
+/// A lookup table without gains of its own rides on the scenario's PI (the issue's
+/// example block, which names none); with neither, `kp` is refused with what to give.
+#[test]
+fn a_lookup_table_without_gains_takes_the_scenario_s_pi() {
+    let dir = tempfile::tempdir().unwrap();
+    let table = dir.path().join("table.csv");
+    std::fs::write(
+        &table,
+        "angle,value\n0,0.01\n1.5707963267948966,0\n3.141592653589793,-0.01\n4.71238898038469,0\n",
+    )
+    .unwrap();
+    let pi = "[[controller]]\nname = \"pi\"\ntype = \"pi\"\nkp = 0.11\nki = 0.88\n";
+    let lookup = format!(
+        "[[controller]]\nname = \"table\"\ntype = \"lookup_table\"\ncalibration = \"file\"\n\
+         table = \"{}\"\ninterpolation = \"nearest\"\n",
+        table.display()
+    );
+    let head = DESIGN_EXAMPLE.split("[[controller]]").next().unwrap();
+    let gains = |text: &str| -> Vec<(f64, f64)> {
+        parse(text)
+            .unwrap()
+            .controllers
+            .iter()
+            .filter_map(|c| match &c.kind {
+                ControllerKind::LookupTable { pi, .. } => Some((pi.params().kp, pi.params().ki)),
+                _ => None,
+            })
+            .collect()
+    };
+    // After the PI or before it: the same loop.
+    assert_eq!(gains(&format!("{head}{pi}\n{lookup}")), [(0.11, 0.88)]);
+    assert_eq!(gains(&format!("{head}{lookup}\n{pi}")), [(0.11, 0.88)]);
+    // Its own gains win.
+    let own = lookup.replace(
+        "type = \"lookup_table\"\n",
+        "type = \"lookup_table\"\nkp = 0.2\n",
+    );
+    assert_eq!(gains(&format!("{head}{pi}\n{own}")), [(0.2, 0.0)]);
+    let alone = format!("{head}{lookup}");
+    refused(
+        &alone,
+        "controller[0].kp",
+        line_of(&alone, "[[controller]]"),
+        "whose gains the table rides on",
+    );
+}

@@ -21,9 +21,8 @@ use toml::de::DeValue;
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct LookupTableRaw {
-    kp: f64,
-    #[serde(default)]
-    ki: f64,
+    kp: Option<f64>,
+    ki: Option<f64>,
     inertia: Option<f64>,
     #[serde(default = "yes")]
     feedforward: bool,
@@ -60,6 +59,51 @@ enum InterpolationName {
     Linear,
 }
 
+/// The gains of the speed loop the table rides on: this entry's `kp` (and `ki`, 0 if
+/// absent), or, when it gives neither, those of the scenario's first `type = "pi"`
+/// controller, so that the table and the PI it is compared with share one loop.
+fn speed_loop_gains(
+    doc: &crate::scenario::source::Document<'_>,
+    cp: &FieldPath,
+    r: &LookupTableRaw,
+) -> Result<(f64, f64), ScenarioError> {
+    match (r.kp, r.ki) {
+        (Some(kp), ki) => return Ok((kp, ki.unwrap_or(0.0))),
+        (None, Some(_)) => {
+            return Err(doc.error(&cp.key("kp"), "missing: `ki` is given, so give `kp` too"));
+        }
+        (None, None) => {}
+    }
+    let controllers = FieldPath::root("controller");
+    let count = match doc.get(&controllers).map(|v| v.get_ref()) {
+        Some(DeValue::Array(a)) => a.len(),
+        _ => 0,
+    };
+    for i in 0..count {
+        let at = controllers.index(i);
+        let is_pi = doc
+            .get(&at.key("type"))
+            .is_some_and(|t| matches!(t.get_ref(), DeValue::String(s) if s == "pi"));
+        if !is_pi {
+            continue;
+        }
+        let gain = |key: &str| -> Result<Option<f64>, ScenarioError> {
+            let path = at.key(key);
+            doc.get(&path)
+                .map(|v| doc.value::<f64>(&path, v))
+                .transpose()
+        };
+        let Some(kp) = gain("kp")? else {
+            continue;
+        };
+        return Ok((kp, gain("ki")?.unwrap_or(0.0)));
+    }
+    Err(doc.error(
+        &cp.key("kp"),
+        "missing: give the speed loop's gains (`kp`, `ki`) here, or a `type = \"pi\"` controller in the scenario whose gains the table rides on",
+    ))
+}
+
 /// The pole count moteus's script divides its speed by, unless given (the docs' motor).
 const DEFAULT_POLES: u32 = 14;
 
@@ -83,9 +127,10 @@ pub(super) fn parse(
     } else {
         0.0
     };
+    let (kp, ki) = speed_loop_gains(doc, cp, &r)?;
     let pi = PiConfig::new(PiParams {
-        kp: r.kp,
-        ki: r.ki,
+        kp,
+        ki,
         inertia,
         sample_time: cx.sim.sample_time,
         output_limit: r.output_limit.unwrap_or(f64::INFINITY),
@@ -104,7 +149,7 @@ pub(super) fn parse(
             if r.poles.is_some() {
                 unused("poles", "by ODrive's calibration")?;
             }
-            let mut s = OdriveCalibration::firmware(r.kp, r.ki);
+            let mut s = OdriveCalibration::firmware(kp, ki);
             s.bins = r.bins.unwrap_or(s.bins);
             s.control_period = r.control_period.unwrap_or(s.control_period);
             s.encoder_bandwidth = r.encoder_bandwidth.unwrap_or(s.encoder_bandwidth);
