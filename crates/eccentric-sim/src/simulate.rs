@@ -117,6 +117,11 @@ pub enum StopReason {
         /// The speed then (rad/s).
         velocity: f64,
     },
+    /// The trace reached its budget of rows (see [`crate::trace::Budgeted`]).
+    TraceBudget {
+        /// The rows kept.
+        rows: u64,
+    },
 }
 
 impl StopReason {
@@ -161,6 +166,10 @@ impl std::fmt::Display for StopReason {
             } => write!(
                 f,
                 "assumption A3 violated: the shaft stalled: no angle sample for {timeout} s after sample {sample} at t = {sample_time:.6} s (θ = {position:.6} rad of the next {target:.6} rad, v = {velocity:.3e} rad/s)"
+            ),
+            StopReason::TraceBudget { rows } => write!(
+                f,
+                "the trace reached its budget of {rows} rows (the scenario's traces may take 2 GiB in all): shorten `simulation.duration`, or sample the angle less often"
             ),
         }
     }

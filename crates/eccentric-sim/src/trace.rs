@@ -189,6 +189,61 @@ pub trait Record {
     fn begin(&mut self, specs: Vec<ColumnSpec>, rows: usize);
     /// One row, one value per column of [`Record::begin`].
     fn push(&mut self, row: &[f64]);
+    /// Whether the record keeps every row (its memory grows with the run), as a trace
+    /// does and running sums do not.
+    fn keeps_rows(&self) -> bool {
+        true
+    }
+    /// Whether the record has reached its budget: the run stops there
+    /// ([`crate::simulate::StopReason::TraceBudget`]).
+    fn full(&self) -> bool {
+        false
+    }
+}
+
+/// A record with a budget of rows, for runs whose number of rows is not known before
+/// they run (an angle-triggered compensator samples at a rate set by the speed): once
+/// `limit` rows are kept, [`Record::full`] tells the simulator to stop, with its reason,
+/// instead of growing until the memory runs out. A record that keeps no rows is never
+/// full.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Budgeted<R> {
+    inner: R,
+    limit: usize,
+    rows: usize,
+}
+
+impl<R: Record> Budgeted<R> {
+    /// `inner`, stopped after `limit` rows.
+    pub fn new(inner: R, limit: usize) -> Self {
+        Self {
+            inner,
+            limit,
+            rows: 0,
+        }
+    }
+
+    /// The record itself.
+    pub fn into_inner(self) -> R {
+        self.inner
+    }
+}
+
+impl<R: Record> Record for Budgeted<R> {
+    fn begin(&mut self, specs: Vec<ColumnSpec>, rows: usize) {
+        self.rows = 0;
+        self.inner.begin(specs, rows.min(self.limit));
+    }
+    fn push(&mut self, row: &[f64]) {
+        self.rows += 1;
+        self.inner.push(row);
+    }
+    fn keeps_rows(&self) -> bool {
+        self.inner.keeps_rows()
+    }
+    fn full(&self) -> bool {
+        self.rows >= self.limit && self.inner.keeps_rows()
+    }
 }
 
 impl Record for TimeResponse {
@@ -209,6 +264,12 @@ impl<A: Record, B: Record> Record for (A, B) {
     fn push(&mut self, row: &[f64]) {
         self.0.push(row);
         self.1.push(row);
+    }
+    fn keeps_rows(&self) -> bool {
+        self.0.keeps_rows() || self.1.keeps_rows()
+    }
+    fn full(&self) -> bool {
+        self.0.full() || self.1.full()
     }
 }
 

@@ -320,6 +320,9 @@ impl Streamed {
 }
 
 impl Record for Streamed {
+    fn keeps_rows(&self) -> bool {
+        false
+    }
     fn begin(&mut self, specs: Vec<ColumnSpec>, _rows: usize) {
         let find = |name: &str| specs.iter().position(|s| s.name == name);
         let e = find("error").or_else(|| find("y"));

@@ -501,17 +501,37 @@ impl Scenario {
         self.run_one_into(controller, TimeResponse::default())
     }
 
-    /// Runs one compensator into `record`.
+    /// Runs one compensator into `record`, which stops the run once it holds
+    /// [`Scenario::trace_row_limit`] rows (an angle-triggered run's rows are not known
+    /// before it runs; a time-triggered one's were checked when the scenario was read).
     pub fn run_one_into<R: Record>(&self, controller: &ControllerSpec, record: R) -> Simulated<R> {
         let mut k = controller.kind.build();
-        simulate_into(
+        let run = simulate_into(
             self.plant.plant(),
             &self.reference,
             self.sensor,
             k.as_mut(),
             &self.simulation,
-            record,
-        )
+            crate::trace::Budgeted::new(record, self.trace_row_limit()),
+        );
+        Simulated {
+            trace: run.trace.into_inner(),
+            stop: run.stop,
+        }
+    }
+
+    /// The most rows each controller's trace may keep: the scenario's traces are held at
+    /// once (its compensators run in parallel), so every row of every controller counts
+    /// against the 2 GiB of `parse::MAX_TRACE_BYTES`, as `check` counts a time-triggered
+    /// run's.
+    pub fn trace_row_limit(&self) -> usize {
+        let base = base_columns(self.plant.plant().kind()).len();
+        let columns: usize = self
+            .controllers
+            .iter()
+            .map(|c| base + c.kind.telemetry_columns().len())
+            .sum();
+        (parse::MAX_TRACE_BYTES / (8.0 * columns.max(1) as f64)) as usize
     }
 
     /// Accumulators of the metrics over the whole run and each of the scenario's windows,

@@ -289,6 +289,15 @@ pub(super) fn run<R: Record>(
             });
             break;
         }
+        // The rows of an angle-sampled run follow the speed, which `check` cannot know:
+        // the budget is enforced here (issue 11: a fast shaft grew a trace past 3 GB).
+        if trace.full() {
+            stop = Some(Stop {
+                t,
+                reason: StopReason::TraceBudget { rows: k + 1 },
+            });
+            break;
+        }
 
         // Integrate to the next angle.
         let target = theta0 + (k + 1) as f64 * angle;
@@ -554,6 +563,37 @@ mod tests {
             assert!((3.6..4.6).contains(&order), "order {order}: {errors:?}");
         }
         assert!(errors[3].0 < 1e-9, "{errors:?}");
+    }
+
+    /// A record with a budget stops the run at its last row with the reason, and the
+    /// rows before it are the unbudgeted run's; running sums are never stopped.
+    #[test]
+    fn a_budgeted_trace_stops_the_run_at_its_budget() {
+        use crate::trace::{Budgeted, Record, TimeResponse};
+        fn run<R: Record>(record: R) -> super::super::Simulated<R> {
+            super::super::simulate_into(
+                &rotor(0.0),
+                &Reference::Constant { value: 0.0 },
+                SensorConfig::default(),
+                &mut Hold(5.0),
+                &sim(8, 2.0),
+                record,
+            )
+        }
+        let free = run(Budgeted::new(TimeResponse::default(), usize::MAX));
+        assert!(free.stop.is_none());
+        let capped = run(Budgeted::new(TimeResponse::default(), 10));
+        let stop = capped.stop.expect("must stop");
+        assert_eq!(stop.reason, StopReason::TraceBudget { rows: 10 });
+        let (free, capped) = (free.trace.into_inner(), capped.trace.into_inner());
+        assert_eq!(capped.len(), 10);
+        assert_eq!(capped.t(), &free.t()[..10]);
+        assert_eq!(stop.t, free.t()[9]);
+        let streamed = crate::metrics::streaming::Streamed::new(
+            std::iter::empty(),
+            crate::metrics::streaming::Rows::All,
+        );
+        assert!(run(Budgeted::new(streamed, 10)).stop.is_none());
     }
 
     #[test]
