@@ -182,6 +182,13 @@ fn robust(kind: &ControllerKind, p: Plausibility<f64>) -> Box<dyn Controller> {
             let state = RepetitiveState::new(&c, vec![0.0; c.state_len()]).unwrap();
             Box::new(Adapted::new(c, state).with_stall_timeout(*stall_timeout))
         }
+        // The incumbent and the multi-harmonic AFC take the check through the
+        // scenario's own builder (the composition refuses a sample before its PI sees it).
+        ControllerKind::LookupTable { .. } | ControllerKind::HarmonicAfc { .. } => kind
+            .clone()
+            .with_plausibility(p)
+            .expect("both read the speed")
+            .build(),
         _ => unreachable!("not a compensator of this test"),
     }
 }
@@ -210,11 +217,16 @@ fn recovery_times(
     from: f64,
     length: f64,
 ) -> Vec<(Fault, f64)> {
-    recovery_times_of(s, name, output, from, length, true)
+    recovery_times_of(s, name, output, from, length, true, false)
 }
 
 /// [`recovery_times`], with the compensator `protected` by its check and bounds, or as
-/// the scenario builds it (only non-finite values refused).
+/// the scenario builds it (only non-finite values refused); `by_angle` compares the
+/// faulty run's command with the clean run's at the same shaft angle rather than at the
+/// same instant (for a shaft that turns one way only): a fault that delays the shaft by
+/// `δx` shifts every later command of a position-periodic compensation by `δx`, which is
+/// not a failure to recover (on the cogging rotor, a 20 ms NaN leaves `δx` = 8e-4 rad and
+/// the same speed error to four digits, but 2 % of the command at the same instant).
 fn recovery_times_of(
     s: &Scenario,
     name: &str,
@@ -222,6 +234,7 @@ fn recovery_times_of(
     from: f64,
     length: f64,
     protected: bool,
+    by_angle: bool,
 ) -> Vec<(Fault, f64)> {
     let spec = s.controller(name).unwrap();
     let h = s.simulation.sample_time;
@@ -282,10 +295,23 @@ fn recovery_times_of(
             let f = run(Some(fault));
             let finite = f.column("u").unwrap().iter().all(|u| u.is_finite());
             assert!(finite || !protected, "{name} {fault:?}");
-            let (uc, uf) = (
-                smooth(clean.column("u").unwrap()),
-                smooth(f.column("u").unwrap()),
-            );
+            let clean_u = clean.column("u").unwrap();
+            let aligned: Vec<f64> = if by_angle {
+                let (xc, xf) = (
+                    clean.column("position").unwrap(),
+                    f.column("position").unwrap(),
+                );
+                xf.iter()
+                    .map(|&x| {
+                        let i = xc.partition_point(|&p| p < x).clamp(1, xc.len() - 1);
+                        let w = (x - xc[i - 1]) / (xc[i] - xc[i - 1]);
+                        clean_u[i - 1] + w.clamp(0.0, 1.0) * (clean_u[i] - clean_u[i - 1])
+                    })
+                    .collect()
+            } else {
+                clean_u.to_vec()
+            };
+            let (uc, uf) = (smooth(&aligned), smooth(f.column("u").unwrap()));
             let t = f.t();
             let n = uc.len().min(uf.len());
             let Some(end) = t[..n].iter().position(|&tk| tk >= from + length) else {
@@ -317,7 +343,7 @@ fn aec_recovers_from_every_fault() {
     }
     // The test can fail: as shipped (only non-finite values refused) the glitch and the
     // saturated sensor enter the observer and the command is still off at the end.
-    for (fault, t) in recovery_times_of(&s, "aec", false, 7.0, 0.02, false) {
+    for (fault, t) in recovery_times_of(&s, "aec", false, 7.0, 0.02, false, false) {
         if matches!(fault, Fault::Glitch(_) | Fault::Saturated(_)) {
             assert!(t > 1.0, "{fault:?}: {t} s unprotected");
         }
@@ -353,5 +379,68 @@ fn repetitive_recovers_from_every_fault() {
     let s = scenario("rep-fig3.toml", None);
     for (fault, t) in recovery_times(&s, "nonlinear", false, 5.0, 0.02) {
         assert!(t <= 3.0, "{fault:?}: {t} s");
+    }
+}
+
+/// The cogging rotor of the suite (three orders at 10 rad/s, a 50 rad/s PI), with the
+/// incumbent reading an exact table from a file and the harmonic AFC.
+const COGGING: &str = r#"name = "cogging-faults"
+[simulation]
+duration = 8.0
+sample_time = 0.001
+substeps = 4
+[plant]
+type = "rigid"
+inertia = 0.0022
+[disturbance]
+frequency = 1.0
+orders = [12, 18, 36]
+harmonics = [
+  { amplitude = 0.02, phase = 0.3 },
+  { amplitude = 0.01, phase = -1.1 },
+  { amplitude = 0.005, phase = 2.0 },
+]
+[reference]
+type = "constant"
+value = 10.0
+[[controller]]
+name = "pi"
+type = "pi"
+kp = 0.11
+ki = 0.88
+[[controller]]
+name = "table"
+type = "lookup_table"
+calibration = "file"
+table = "table.csv"
+interpolation = "linear"
+[[controller]]
+name = "harmonic-afc"
+type = "harmonic_afc"
+orders = [12, 18, 36]
+gain = 8.0
+gain_per_radian = 2.0
+kp = 0.11
+ki = 0.88
+"#;
+
+#[test]
+fn lookup_table_and_harmonic_afc_recover_from_every_fault() {
+    let dir = tempfile::tempdir().unwrap();
+    // The feedforward that cancels the plant's disturbance: minus it, at 3600 angles.
+    let terms = [(12.0, 0.02, 0.3), (18.0, 0.01, -1.1), (36.0, 0.005, 2.0)];
+    let mut table = String::from("angle,value\n");
+    for i in 0..3600 {
+        let x = std::f64::consts::TAU * f64::from(i) / 3600.0;
+        let d: f64 = terms.iter().map(|(k, a, p)| a * (k * x + p).cos()).sum();
+        table.push_str(&format!("{x},{}\n", -d));
+    }
+    std::fs::write(dir.path().join("table.csv"), table).unwrap();
+    let path = dir.path().join("cogging.toml");
+    let s = Scenario::from_toml(COGGING, &path).unwrap();
+    for name in ["table", "harmonic-afc"] {
+        for (fault, t) in recovery_times_of(&s, name, false, 4.0, 0.02, true, true) {
+            assert!(t <= 1.5, "{name} {fault:?}: {t} s");
+        }
     }
 }
