@@ -73,7 +73,7 @@ pub(super) fn section(results: &Results) -> Section {
     let specs = claims(model.as_ref().ok());
     let measured = completed_run(results, SCENARIO, CONTROLLER)
         .and_then(|(res, run)| Ok((res, run, model.clone()?)));
-    let observations: [Measured<Measurement>; 5] = match measured {
+    let observations: [Measured<Measurement>; 6] = match measured {
         Err(why) => std::array::from_fn(|_| Err(why.clone())),
         Ok((res, run, model)) => {
             figures.push(Figure {
@@ -112,7 +112,7 @@ pub(super) fn section(results: &Results) -> Section {
 
 /// The section's claims, declared once; `model` (the scenario's continuous loop) names
 /// ω² and the switch-on time where it is known.
-fn claims(model: Option<&ContinuousAec>) -> [ClaimSpec; 5] {
+fn claims(model: Option<&ContinuousAec>) -> [ClaimSpec; 6] {
     let omega2 = model.map(|m| m.frequency * m.frequency);
     [
         ClaimSpec {
@@ -185,6 +185,19 @@ fn claims(model: Option<&ContinuousAec>) -> [ClaimSpec; 5] {
                 remark: "the held command is a half-sample delay",
             },
         },
+        ClaimSpec {
+            source: "implementation check (issue 11)".into(),
+            statement: "with the command led by half a sample (`command_lead = h/2`: the \
+                        estimate and the feedforward centred on the held interval), the \
+                        sampled loop tracks as the continuous loop does"
+                .into(),
+            paper: "the paper simulates in continuous time (no hold)".into(),
+            criterion: Criterion::WithinRelative {
+                tolerance: 0.10,
+                of: "the continuous loop's RMS error",
+                when: "over the last second",
+            },
+        },
     ]
 }
 
@@ -199,7 +212,7 @@ fn measure(
     s: &Scenario,
     trace: &TimeResponse,
     model: &ContinuousAec,
-) -> ([Measurement; 5], [PanelPlot; 2]) {
+) -> ([Measurement; 6], [PanelPlot; 2]) {
     let t_end = s.simulation.duration;
     let omega2 = model.frequency * model.frequency;
     let theta_end = value_at(trace, "theta_hat", t_end).unwrap_or(f64::NAN);
@@ -260,6 +273,8 @@ fn measure(
     let stride = 200;
     let mut k = 0usize;
     let mut theta_cont = f64::NAN;
+    // The continuous loop's tracking error over the last second, at every step.
+    let (mut late_sum, mut late_n) = (0.0, 0usize);
     let (worst, v0, v_end) = lyapunov_worst_increase_visiting(model, t_end, steps, |tt, st, v| {
         if k.is_multiple_of(stride) {
             series_t.push(tt);
@@ -267,8 +282,14 @@ fn measure(
             series_v.push(v);
         }
         theta_cont = st[idx::THETA_HAT];
+        if tt >= t_end - 1.0 {
+            let e = model.reference.at(tt).velocity - st[idx::V];
+            late_sum += e * e;
+            late_n += 1;
+        }
         k += 1;
     });
+    let continuous_rms = (late_sum / late_n.max(1) as f64).sqrt();
     let lyapunov = Measurement {
         observation: Observation::Value(worst),
         ours: format!(
@@ -300,6 +321,22 @@ fn measure(
             "max over the run of |θ̂_sampled − θ̂_continuous|: {text}; θ̂(10 s): sampled at 1 ms {theta_end:.5}, continuous {theta_cont:.5}"
         ),
         observation: Observation::Values(ratios),
+    };
+    let led = led_run(s)
+        .and_then(|tr| rms(&tr, "error", t_end - 1.0, t_end))
+        .unwrap_or(f64::NAN);
+    let lead = Measurement {
+        observation: Observation::Relative {
+            value: led,
+            target: continuous_rms,
+        },
+        ours: format!(
+            "RMS e over [{:.0}, {t_end}] s: continuous loop {continuous_rms:.3e} rad/s; sampled at {} ms {after:.3e} ({:.2}×); with the lead {led:.3e} ({:.2}×)",
+            t_end - 1.0,
+            1e3 * s.simulation.sample_time,
+            after / continuous_rms,
+            led / continuous_rms
+        ),
     };
     let sampled_theta = trace
         .column("theta_hat")
@@ -343,7 +380,32 @@ fn measure(
             log_y: false,
         },
     ];
-    ([theta, error, estimate, lyapunov, order], panels)
+    ([theta, error, estimate, lyapunov, order, lead], panels)
+}
+
+/// The scenario's AEC run again with its command led by half a sample.
+fn led_run(s: &Scenario) -> Option<TimeResponse> {
+    let c = s.controller(CONTROLLER)?.clone();
+    let ControllerKind::Aec {
+        config,
+        initial,
+        compensate_after,
+    } = c.kind
+    else {
+        return None;
+    };
+    let spec = eccentric_sim::scenario::ControllerSpec {
+        name: c.name,
+        kind: ControllerKind::Aec {
+            config: config
+                .with_command_lead(0.5 * s.simulation.sample_time)
+                .ok()?,
+            initial,
+            compensate_after,
+        },
+    };
+    let r = s.run_one(&spec);
+    r.stop.is_none().then_some(r.trace)
 }
 
 /// The scenario's AEC run again with sample time `h` (the plant integrated as finely).

@@ -6,8 +6,7 @@
 
 use crate::{Claim, Results, ScenarioResult, Section, Verdict, render_markdown, sections_timed};
 use eccentric_sim::output::{
-    OUTPUT_KINDS, OutputError, add_to_manifest, io, prepare_output_dir, write_all_or_nothing,
-    write_outputs,
+    OUTPUT_KINDS, OutputError, io, prepare_output_dir, write_all_or_nothing, write_outputs,
 };
 use eccentric_sim::scenario::{Run, Scenario, ScenarioError};
 use rayon::prelude::*;
@@ -285,14 +284,10 @@ pub fn reproduce(
     let secs: Vec<Section> = timed.into_iter().map(|(s, _)| s).collect();
     let md = render_markdown(&secs, &results);
     let report = out.join("report.md");
-    write_all_or_nothing(out, "report", |staging| {
-        let p = staging.join("report.md");
-        std::fs::write(&p, md).map_err(io(&p))?;
-        Ok::<_, OutputError>(vec![PathBuf::from("report.md")])
-    })
-    .map_err(folder("writing the report"))?;
-    // The report's figures are drawn into `out` while it is measured: list them too, so
-    // that the next run into this folder knows them as its own.
+    // The report's figures are drawn into `out` while it is measured. They are moved
+    // into the report's staging and committed with it, so that they are listed as this
+    // run's own: committed apart, a rerun into the folder removed them as the last run's
+    // leftovers (its manifest listed them, the report's commit did not).
     let figures: Vec<PathBuf> = std::fs::read_dir(out)
         .map_err(write_err(out))?
         .flatten()
@@ -307,8 +302,20 @@ pub fn reproduce(
                     .is_ok_and(|m| m >= started)
         })
         .map(|e| PathBuf::from(e.file_name()))
+        .filter(|name| name != Path::new("report.md"))
         .collect();
-    add_to_manifest(out, &figures).map_err(folder("writing the report"))?;
+    write_all_or_nothing(out, "report", |staging| {
+        let p = staging.join("report.md");
+        std::fs::write(&p, md).map_err(io(&p))?;
+        let mut files = vec![PathBuf::from("report.md")];
+        for f in &figures {
+            let (from, to) = (out.join(f), staging.join(f));
+            std::fs::rename(&from, &to).map_err(io(&from))?;
+            files.push(f.clone());
+        }
+        Ok::<_, OutputError>(files)
+    })
+    .map_err(folder("writing the report"))?;
     Ok(Reproduction {
         sections: secs,
         report,
@@ -381,5 +388,25 @@ mod tests {
         let md = std::fs::read_to_string(&r.report).unwrap();
         assert!(md.contains("(aec-simulation/aec.png)"));
         assert!(!out.path().join(".report.md.partial").exists());
+        // A rerun into the same folder writes the same files (it used to remove the
+        // figures drawn beside the report as the last run's leftovers).
+        let files = |d: &Path| {
+            let mut v: Vec<String> = std::fs::read_dir(d)
+                .unwrap()
+                .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+                .collect();
+            v.sort();
+            v
+        };
+        let first = files(out.path());
+        assert!(
+            first.contains(&"aec-simulation-theory.png".to_owned()),
+            "{first:?}"
+        );
+        reproduce(dir.path(), out.path(), false, |_| {}).unwrap();
+        assert_eq!(files(out.path()), first);
+        let manifest =
+            std::fs::read_to_string(out.path().join(eccentric_sim::output::MANIFEST)).unwrap();
+        assert!(manifest.lines().any(|l| l == "aec-simulation-theory.png"));
     }
 }

@@ -84,26 +84,6 @@ fn read_manifest(dir: &Path) -> Vec<PathBuf> {
         .unwrap_or_default()
 }
 
-/// Adds `files` (relative to `dir`) to the folder's [`MANIFEST`], for outputs written
-/// outside [`write_all_or_nothing`] (the report's figures, drawn while it is rendered), so
-/// that the next run recognises them as its own.
-pub fn add_to_manifest(dir: &Path, files: &[PathBuf]) -> Result<(), OutputError> {
-    let mut listed = read_manifest(dir);
-    for f in files {
-        if !listed.contains(f) {
-            listed.push(f.clone());
-        }
-    }
-    let text: String = listed
-        .iter()
-        .map(|f| format!("{}\n", f.display()))
-        .collect();
-    let manifest = dir.join(MANIFEST);
-    let tmp = dir.join(format!("{STAGING_PREFIX}manifest-{}", std::process::id()));
-    std::fs::write(&tmp, text).map_err(io(&tmp))?;
-    std::fs::rename(&tmp, &manifest).map_err(io(&manifest))
-}
-
 /// Removes the staging folders and files that runs killed before they finished left in
 /// `dir`.
 fn remove_stale_staging(dir: &Path) -> Result<(), OutputError> {
@@ -114,8 +94,8 @@ fn remove_stale_staging(dir: &Path) -> Result<(), OutputError> {
             .starts_with(STAGING_PREFIX)
         {
             let p = entry.path();
-            // A folder (a run's staging) or a file (`add_to_manifest`'s, killed between
-            // its write and its rename): either would block every later run.
+            // A folder (a run's staging) or a file (a staging name taken by a file): either
+            // would block every later run.
             let removed = if entry.file_type().is_ok_and(|t| t.is_dir()) {
                 std::fs::remove_dir_all(&p)
             } else {
@@ -828,9 +808,10 @@ mod tests {
         assert!(staging_left(dir.path()).is_empty());
     }
 
-    /// What killed runs leave, a staging folder and `add_to_manifest`'s staging file, is
-    /// removed by the next run's preparation, `--force` or not (a leftover file used to
-    /// make every later run fail with "Not a directory").
+    /// What killed runs leave, a staging folder or a file under a staging name (the
+    /// manifest's staging file of earlier versions), is removed by the next run's
+    /// preparation, `--force` or not (a leftover file used to make every later run fail
+    /// with "Not a directory").
     #[test]
     fn leftovers_of_killed_runs_do_not_block_the_folder() {
         let dir = tempfile::tempdir().unwrap();

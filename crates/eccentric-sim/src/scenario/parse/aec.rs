@@ -37,6 +37,8 @@ struct AecRaw {
     freeze_adaptation: bool,
     #[serde(default)]
     flip_on_reversal: bool,
+    #[serde(default)]
+    command_lead: f64,
 }
 
 pub(super) fn parse(
@@ -85,6 +87,9 @@ pub(super) fn parse(
             })
             .map_err(config_error)?,
     };
+    let config = config
+        .with_command_lead(r.command_lead)
+        .map_err(config_error)?;
     // `inf` is allowed: predictor mode for the whole run.
     let compensate_after = if r.compensate_after == f64::INFINITY {
         f64::INFINITY
