@@ -553,3 +553,21 @@ fn a_lookup_table_without_gains_takes_the_scenario_s_pi() {
         "whose gains the table rides on",
     );
 }
+
+/// `command_lead` reaches the configuration, and a negative lead is refused by name.
+#[test]
+fn the_aec_command_lead_is_a_field() {
+    let led = variant("gamma = 5.0", "gamma = 5.0\ncommand_lead = 0.0005");
+    let s = parse(&led).unwrap();
+    let ControllerKind::Aec { config, .. } = &s.controllers[0].kind else {
+        panic!("an AEC");
+    };
+    assert_eq!(config.command_lead(), 0.0005);
+    let bad = variant("gamma = 5.0", "gamma = 5.0\ncommand_lead = -0.001");
+    refused(
+        &bad,
+        "controller[0].command_lead",
+        line_of(&bad, "command_lead"),
+        "command_lead",
+    );
+}
