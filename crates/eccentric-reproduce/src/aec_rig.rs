@@ -1182,23 +1182,30 @@ fn table2(results: &Results, out: &mut Out) -> Measured<[Measurement; TABLE2_CEL
             fig8(results, out, aec, pi, b)?;
             // Table II's mean command against Table I's friction (`docs/errata.md#aec-21`).
             let rig = rig(&res.scenario)?;
-            let f40 = rig.friction.steady_state_force(40.0);
+            let friction = rig.friction.params();
+            let v = 40.0;
+            let f40 = rig.friction.steady_state_force(v);
+            let (_, kv, _, _) = table2_gains(results)?;
+            let paper_u = paper[0][MEAN_U_ROW];
+            let paper_e = paper[0][1];
             out.notes.push(format!(
-                "Mean command at 40 rad/s: Table II prints {} (AEC) and {} (PI), well below Table \
-                 I's F_C + σ2·40 = {f40:.3} N m, which our feedforward and plant share (ours: AEC \
-                 {:.4}, PI {:.4}). The rig's viscous friction at 40 rad/s was then about ({} − \
-                 0.38)/40 = 0.0059 N m s/rad, not 0.011; and a feedforward with Table I's σ2 \
-                 would have left a 0.2 N m bias that the AEC's proportional part cannot supply \
-                 with Table II's mean |e| = {:.2} (k_v·{:.2} = 0.0035 N m). So the experiments' \
-                 friction compensation was not Table I's model as printed. The `aec_inexact_ff` \
-                 run of `{NO_FF}` shows what such a bias does to the AEC.",
-                paper[0][MEAN_U_ROW],
+                "Mean command at {v} rad/s: Table II prints {paper_u} (AEC) and {} (PI), well \
+                 below Table I's F_C + σ2·{v} = {f40:.3} N m, which our feedforward and plant \
+                 share (ours: AEC {:.4}, PI {:.4}). The rig's viscous friction at {v} rad/s was \
+                 then about ({paper_u} − {})/{v} = {:.4} N m s/rad, not {}; and a feedforward \
+                 with Table I's σ2 would have left a {:.2} N m bias that the AEC's proportional \
+                 part cannot supply with Table II's mean |e| = {paper_e:.2} (k_v·{paper_e:.2} = \
+                 {:.4} N m). So the experiments' friction compensation was not Table I's model \
+                 as printed. The `aec_inexact_ff` run of `{NO_FF}` shows what such a bias does \
+                 to the AEC.",
                 paper[1][MEAN_U_ROW],
                 qa.mean_u,
                 qp.mean_u,
-                paper[0][MEAN_U_ROW],
-                paper[0][1],
-                paper[0][1]
+                friction.coulomb,
+                (paper_u - friction.coulomb) / v,
+                friction.sigma2,
+                f40 - paper_u,
+                kv * paper_e,
             ));
         }
         if let Some((row, _, _)) = &no_ff {
