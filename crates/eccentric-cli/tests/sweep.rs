@@ -200,3 +200,44 @@ fn trace_all_writes_each_runs_trace() {
     assert!(r.status.success(), "{}", stderr(&r));
     assert_eq!(std::fs::read_to_string(single.join("aec.csv")).unwrap(), t);
 }
+
+/// `--seeds` repeats each point over noise seeds: on a noisy sensor each seed is its own
+/// run (different rows), and the same command gives the same file.
+#[test]
+fn seeds_give_their_own_runs_and_the_same_file_twice() {
+    let tmp = tempfile::tempdir().unwrap();
+    let file = short_fig2(tmp.path());
+    let noisy = std::fs::read_to_string(&file).unwrap() + "\n[sensor]\nvelocity_noise = 0.01\n";
+    std::fs::write(&file, noisy).unwrap();
+    let sweep = |out: &Path| {
+        let r = eccentric(&[
+            "sweep",
+            file.to_str().unwrap(),
+            "--set",
+            "controller.aec.gamma=2,5",
+            "--seeds",
+            "3",
+            "--quiet",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(r.status.success(), "{}", stderr(&r));
+        std::fs::read_to_string(out.join("sweep.csv")).unwrap()
+    };
+    let csv = sweep(&tmp.path().join("a"));
+    assert_eq!(csv, sweep(&tmp.path().join("b")), "deterministic");
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 6, "2 points × 3 seeds");
+    for point in rows.chunks(3) {
+        let seeds: Vec<&str> = point.iter().map(|r| r[col("seed")]).collect();
+        assert_eq!(seeds, ["0", "1", "2"]);
+        let rms: Vec<&str> = point.iter().map(|r| r[col("whole.rms_error")]).collect();
+        assert!(
+            rms[0] != rms[1] && rms[1] != rms[2] && rms[0] != rms[2],
+            "{rms:?}"
+        );
+    }
+}
