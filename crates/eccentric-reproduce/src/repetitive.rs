@@ -8,7 +8,9 @@
 //! or start conditions).
 
 use super::Collector as Ctx;
-use super::{Figure, Measured, Results, Section, figure_path, find_run, report_file};
+use super::{
+    Figure, Measured, Results, ScenarioResult, Section, figure_path, find_run, report_file,
+};
 use crate::claim::{ClaimSpec, Criterion, Measurement, Observation, percent};
 use eccentric::repetitive::{InnerLoop, IntervalModel, RepetitiveConfig};
 use eccentric_design::repetitive::k1::{ControlPenalty, design_k1};
@@ -19,7 +21,7 @@ use eccentric_sim::disturbance::{Disturbance, HarmonicSeries};
 use eccentric_sim::plant::FirstOrderRotor;
 use eccentric_sim::plot::{PanelPlot, Series};
 use eccentric_sim::reference::Reference;
-use eccentric_sim::scenario::{ControllerKind, ControllerSpec, PlantSpec, Scenario};
+use eccentric_sim::scenario::{ControllerKind, ControllerSpec, PlantSpec, Run, Scenario};
 use eccentric_sim::simulate::{Simulated, Simulation, StopReason, simulate, simulate_dense};
 use eccentric_sim::trace::{ColumnSpec, TimeResponse};
 use rayon::prelude::*;
@@ -1039,48 +1041,93 @@ fn level_spec(w: Option<f64>) -> ClaimSpec {
     }
 }
 
+/// The Fig. 2 run, checked and recorded again between the samples: what the Fig. 2 claims
+/// are measured on.
+struct Fig2Run<'r> {
+    /// The scenario's result: its reference, its settings and its folder.
+    res: &'r ScenarioResult,
+    /// The nonlinear design's run.
+    run: &'r Run,
+    /// The plant.
+    plant: &'r FirstOrderRotor,
+    /// The sample angle Δθ (rad).
+    angle: f64,
+    /// The samples per revolution L.
+    l: usize,
+    /// When the disturbance is switched in (s).
+    t_on: f64,
+    /// The disturbance's harmonics.
+    series: HarmonicSeries,
+    /// The same run, recorded between the samples.
+    dense: TimeResponse,
+}
+
+impl<'r> Fig2Run<'r> {
+    /// The run's trace, one row per angle sample.
+    fn trace(&self) -> &'r TimeResponse {
+        &self.run.result.trace
+    }
+
+    /// The error at the samples (empty if the trace has none).
+    fn error(&self) -> &'r [f64] {
+        self.trace().column("error").unwrap_or(&[])
+    }
+}
+
+/// The Fig. 2 run of the nonlinear design, re-run densely (deterministic, so the same run);
+/// why it cannot be measured otherwise.
+fn fig2_run(results: &Results) -> Result<Fig2Run<'_>, String> {
+    let (res, run) = find_run(results, FIG2, "nonlinear")?;
+    if let Some(stop) = &run.result.stop {
+        return Err(format!(
+            "the run stopped at t = {} s: {}",
+            stop.t, stop.reason
+        ));
+    }
+    let s = &res.scenario;
+    let plant = first_order(s)?;
+    let spec = s
+        .controller("nonlinear")
+        .ok_or("no controller `nonlinear`")?;
+    let config = repetitive_config(spec)?;
+    let angle = config.params().sample_angle;
+    let l = config.period_samples();
+    let Disturbance::SwitchedPosition { start, .. } = &plant.input_disturbance else {
+        return Err("the disturbance is not switched in at a time".into());
+    };
+    let series = series_of(&plant.input_disturbance)
+        .ok_or("no disturbance")?
+        .clone();
+    // The dense trace: the same run again (deterministic), recorded between samples.
+    let mut c = spec.kind.build();
+    let (again, dense) = simulate_dense(
+        s.plant.plant(),
+        &s.reference,
+        s.sensor,
+        c.as_mut(),
+        &s.simulation,
+    );
+    if again.trace != run.result.trace {
+        return Err("the dense re-run differs from the scenario's run".into());
+    }
+    let dense = dense.ok_or("no dense trace")?;
+    Ok(Fig2Run {
+        res,
+        run,
+        plant,
+        angle,
+        l,
+        t_on: *start,
+        series,
+        dense,
+    })
+}
+
 /// Fig. 2: the nonlinear design from rest to 20 rad/s, the disturbance switched in, 30
 /// and 40 rad/s.
 fn fig2_claims(ctx: &mut Ctx<'_>) {
     let [startup_spec, ripple_spec, delay_spec] = fig2_specs();
-    let result = (|| -> Result<_, String> {
-        let (res, run) = find_run(ctx.results, FIG2, "nonlinear")?;
-        if let Some(stop) = &run.result.stop {
-            return Err(format!(
-                "the run stopped at t = {} s: {}",
-                stop.t, stop.reason
-            ));
-        }
-        let s = &res.scenario;
-        let plant = first_order(s)?;
-        let spec = s
-            .controller("nonlinear")
-            .ok_or("no controller `nonlinear`")?;
-        let config = repetitive_config(spec)?;
-        let angle = config.params().sample_angle;
-        let l = config.period_samples();
-        let Disturbance::SwitchedPosition { start, .. } = &plant.input_disturbance else {
-            return Err("the disturbance is not switched in at a time".into());
-        };
-        let series = series_of(&plant.input_disturbance)
-            .ok_or("no disturbance")?
-            .clone();
-        // The dense trace: the same run again (deterministic), recorded between samples.
-        let mut c = spec.kind.build();
-        let (again, dense) = simulate_dense(
-            s.plant.plant(),
-            &s.reference,
-            s.sensor,
-            c.as_mut(),
-            &s.simulation,
-        );
-        if again.trace != run.result.trace {
-            return Err("the dense re-run differs from the scenario's run".into());
-        }
-        let dense = dense.ok_or("no dense trace")?;
-        Ok((res, run, plant, angle, l, *start, series, dense))
-    })();
-    let (res, run, plant, angle, l, t_on, series, dense) = match result {
+    let fig = match fig2_run(ctx.results) {
         Ok(v) => v,
         Err(why) => {
             unmeasured_all(
@@ -1091,20 +1138,35 @@ fn fig2_claims(ctx: &mut Ctx<'_>) {
             return;
         }
     };
-    let slope = max_slope(&series);
-    let s = &res.scenario;
-    let trace = &run.result.trace;
-    let t = trace.t();
-    let e = trace.column("error").unwrap_or(&[]);
     ctx.figures.push(Figure {
         caption: "Fig. 2 reproduced (`rep-fig2`, one point per angle sample): speed from rest \
                   to 20 rad/s, the disturbance (21) from t = 3 s, steps to 30 and 40 rad/s; the \
                   error; the disturbance; the commands u and ũ"
             .into(),
-        path: figure_path(res, "nonlinear.png"),
+        path: figure_path(fig.res, "nonlinear.png"),
     });
+    ctx.claims.push(startup_spec.judge(fig2_startup(&fig)));
+    let level_rows = fig2_levels(&fig);
+    if level_rows.is_empty() {
+        let why = "no speed level lasts three revolutions after the switch-in";
+        unmeasured_all(ctx, [level_spec(None), ripple_spec], why);
+    } else {
+        fig2_level_claims(ctx, &level_rows);
+        ctx.claims
+            .push(ripple_spec.judge(fig2_ripple(&fig, &level_rows)));
+        fig2_rejection_figure(ctx, &fig, &level_rows);
+    }
+    ctx.claims.push(delay_spec.judge(fig2_delay(&fig)));
+}
 
-    // Start-up from rest.
+/// Start-up from rest: how close the first revolution's samples come to the first level,
+/// and the error left over the last revolution before the switch-in.
+fn fig2_startup(fig: &Fig2Run<'_>) -> Measured<Measurement> {
+    let s = &fig.res.scenario;
+    let (l, t_on) = (fig.l, fig.t_on);
+    let trace = fig.trace();
+    let t = trace.t();
+    let e = fig.error();
     let revs0 = revolutions(trace, 0.0);
     let before = revolutions(trace, 0.0)
         .into_iter()
@@ -1117,7 +1179,7 @@ fn fig2_claims(ctx: &mut Ctx<'_>) {
     // one of them is reaching it inside the first revolution.
     let closest = e.iter().take(l).fold(f64::INFINITY, |m, x| m.min(x.abs()));
     let steady = before.map_or(f64::NAN, |r| max_abs(e, r));
-    let startup = observed(
+    observed(
         vec![
             Observation::Relative {
                 value: closest,
@@ -1140,13 +1202,19 @@ fn fig2_claims(ctx: &mut Ctx<'_>) {
                 .count(),
             sci(steady)
         ),
-    );
-    ctx.claims.push(startup_spec.judge(startup));
+    )
+}
 
-    // Each level: the residual after two revolutions, and between the samples.
+/// Each speed level that lasts three revolutions after the switch-in (or its step): the
+/// residual after two revolutions, at the samples and between them.
+fn fig2_levels(fig: &Fig2Run<'_>) -> Vec<Level> {
+    let s = &fig.res.scenario;
+    let trace = fig.trace();
+    let t = trace.t();
+    let e = fig.error();
     let mut level_rows = Vec::new();
     for (t0, t1, w) in levels(&s.reference, s.simulation.duration) {
-        let start = t0.max(t_on);
+        let start = t0.max(fig.t_on);
         if start >= t1 {
             continue;
         }
@@ -1161,9 +1229,15 @@ fn fig2_claims(ctx: &mut Ctx<'_>) {
         let residual = max_abs(e, after2.clone());
         let last = revs.last().map_or(0..0, |r| r.clone());
         let last_at = max_abs(e, last.clone());
-        let between = max_error_between(&dense, t[last.start], t[last.end.min(t.len() - 1)]);
+        let between = max_error_between(&fig.dense, t[last.start], t[last.end.min(t.len() - 1)]);
         let per_rev: Vec<f64> = revs.iter().map(|r| max_abs(e, r.clone())).collect();
-        let unc = uncompensated(plant, &plant.input_disturbance, w, angle, &s.simulation);
+        let unc = uncompensated(
+            fig.plant,
+            &fig.plant.input_disturbance,
+            w,
+            fig.angle,
+            &s.simulation,
+        );
         level_rows.push(Level {
             w,
             start,
@@ -1175,10 +1249,12 @@ fn fig2_claims(ctx: &mut Ctx<'_>) {
             last,
         });
     }
-    if level_rows.is_empty() {
-        let why = "no speed level lasts three revolutions after the switch-in";
-        unmeasured_all(ctx, [level_spec(None), ripple_spec.clone()], why);
-    }
+    level_rows
+}
+
+/// One claim per level: the residual at the samples after two revolutions, against the
+/// uncompensated error at that speed.
+fn fig2_level_claims(ctx: &mut Ctx<'_>, level_rows: &[Level]) {
     for Level {
         w,
         start,
@@ -1186,7 +1262,7 @@ fn fig2_claims(ctx: &mut Ctx<'_>) {
         per_rev,
         unc,
         ..
-    } in &level_rows
+    } in level_rows
     {
         let measured = match unc {
             None => Err("the uncompensated rotor stalls at this speed".into()),
@@ -1213,113 +1289,127 @@ fn fig2_claims(ctx: &mut Ctx<'_>) {
         };
         ctx.claims.push(level_spec(Some(*w)).judge(measured));
     }
-    // Between the samples.
-    if !level_rows.is_empty() {
-        let mut over_residual = Vec::new();
-        let mut from_estimate = Vec::new();
-        let mut under_uncompensated = Vec::new();
-        let mut parts = Vec::new();
-        for Level {
-            w,
-            between,
-            unc,
-            last_at,
-            ..
-        } in &level_rows
-        {
-            let est = between_estimate(plant, slope, angle, *w);
-            let u_b = unc.map_or(f64::NAN, |u| u.1);
-            over_residual.push(Observation::Relative {
-                value: *between,
-                target: *last_at,
-            });
-            from_estimate.push(Observation::Value((*between / est - 1.0).abs()));
-            under_uncompensated.push(Observation::Relative {
-                value: *between,
-                target: u_b,
-            });
-            parts.push(format!(
-                "{w} rad/s, last revolution of the level: {} rad/s between the samples \
-                 (estimate (B_v/J)·max|v1'|·Δθ²/(8ω) = {}; uncompensated {:.3}) vs {} at the \
-                 samples",
-                sci(*between),
-                sci(est),
-                u_b,
-                sci(*last_at)
-            ));
-        }
-        let measured = observed(
-            vec![
-                Observation::Each(over_residual),
-                Observation::Each(from_estimate),
-                Observation::Each(under_uncompensated),
-            ],
-            parts.join("; "),
-        );
-        ctx.claims.push(ripple_spec.judge(measured));
-        // Figure: error per revolution, and one revolution of the dense trace per level.
-        let mut rev_series = Vec::new();
-        let mut dense_series = Vec::new();
-        for Level {
-            w, per_rev, last, ..
-        } in &level_rows
-        {
-            rev_series.push(Series {
-                label: format!("{w} rad/s"),
-                x: (1..=per_rev.len()).map(|k| k as f64).collect(),
-                y: per_rev.clone(),
-            });
-            if let Some(r) = Some(last).filter(|r| !r.is_empty()) {
-                let (ta, tb) = (t[r.start], t[r.end.min(t.len() - 1)]);
-                let td = dense.t();
-                let ed = dense.column("error").unwrap_or(&[]);
-                let xd = dense.column("position").unwrap_or(&[]);
-                // One whole revolution, by shaft angle (periodic: sorted, it is one curve).
-                let mut pts: Vec<(f64, f64)> = td
-                    .iter()
-                    .zip(ed)
-                    .zip(xd)
-                    .filter(|((tt, _), _)| **tt >= ta && **tt < tb)
-                    .map(|((_, e), x)| (x.rem_euclid(TAU) * l as f64 / TAU, *e))
-                    .collect();
-                pts.sort_by(|a, b| a.0.total_cmp(&b.0));
-                dense_series.push(Series {
-                    label: format!("{w} rad/s, between samples"),
-                    x: pts.iter().map(|p| p.0).collect(),
-                    y: pts.iter().map(|p| p.1).collect(),
-                });
-            }
-        }
-        let panels = [
-            PanelPlot {
-                title: "Largest |e| at the samples, per revolution".into(),
-                x_label: "revolution after the switch-in / the step".into(),
-                y_label: "max |e| [rad/s]".into(),
-                series: rev_series,
-                log_x: false,
-                log_y: true,
-            },
-            PanelPlot {
-                title: "Error over the last revolution: 0 at the samples".into(),
-                x_label: "shaft angle θ mod 2π [sample intervals Δθ]".into(),
-                y_label: "e [rad/s]".into(),
-                series: dense_series,
-                log_x: false,
-                log_y: false,
-            },
-        ];
-        ctx.figure(
-            "rep-fig2-rejection.png",
-            "Fig. 2: rejection per revolution and the ripple between the samples",
-            "Fig. 2: the error at the samples falls by orders of magnitude each revolution; what remains is the ripple between the samples (dense trace), which a command held over Δθ cannot remove",
-            &panels,
-            2,
-        );
-    }
+}
 
-    // "One revolution later": ũ does not move for L − 1 samples after the disturbance.
+/// The ripple between the samples over each level's last revolution: against the residual
+/// at the samples, the parabola estimate and the uncompensated ripple.
+fn fig2_ripple(fig: &Fig2Run<'_>, level_rows: &[Level]) -> Measured<Measurement> {
+    let slope = max_slope(&fig.series);
+    let mut over_residual = Vec::new();
+    let mut from_estimate = Vec::new();
+    let mut under_uncompensated = Vec::new();
+    let mut parts = Vec::new();
+    for Level {
+        w,
+        between,
+        unc,
+        last_at,
+        ..
+    } in level_rows
+    {
+        let est = between_estimate(fig.plant, slope, fig.angle, *w);
+        let u_b = unc.map_or(f64::NAN, |u| u.1);
+        over_residual.push(Observation::Relative {
+            value: *between,
+            target: *last_at,
+        });
+        from_estimate.push(Observation::Value((*between / est - 1.0).abs()));
+        under_uncompensated.push(Observation::Relative {
+            value: *between,
+            target: u_b,
+        });
+        parts.push(format!(
+            "{w} rad/s, last revolution of the level: {} rad/s between the samples \
+             (estimate (B_v/J)·max|v1'|·Δθ²/(8ω) = {}; uncompensated {:.3}) vs {} at the \
+             samples",
+            sci(*between),
+            sci(est),
+            u_b,
+            sci(*last_at)
+        ));
+    }
+    observed(
+        vec![
+            Observation::Each(over_residual),
+            Observation::Each(from_estimate),
+            Observation::Each(under_uncompensated),
+        ],
+        parts.join("; "),
+    )
+}
+
+/// Figure: error per revolution, and one revolution of the dense trace per level.
+fn fig2_rejection_figure(ctx: &mut Ctx<'_>, fig: &Fig2Run<'_>, level_rows: &[Level]) {
+    let t = fig.trace().t();
+    let l = fig.l;
+    let dense = &fig.dense;
+    let mut rev_series = Vec::new();
+    let mut dense_series = Vec::new();
+    for Level {
+        w, per_rev, last, ..
+    } in level_rows
+    {
+        rev_series.push(Series {
+            label: format!("{w} rad/s"),
+            x: (1..=per_rev.len()).map(|k| k as f64).collect(),
+            y: per_rev.clone(),
+        });
+        if let Some(r) = Some(last).filter(|r| !r.is_empty()) {
+            let (ta, tb) = (t[r.start], t[r.end.min(t.len() - 1)]);
+            let td = dense.t();
+            let ed = dense.column("error").unwrap_or(&[]);
+            let xd = dense.column("position").unwrap_or(&[]);
+            // One whole revolution, by shaft angle (periodic: sorted, it is one curve).
+            let mut pts: Vec<(f64, f64)> = td
+                .iter()
+                .zip(ed)
+                .zip(xd)
+                .filter(|((tt, _), _)| **tt >= ta && **tt < tb)
+                .map(|((_, e), x)| (x.rem_euclid(TAU) * l as f64 / TAU, *e))
+                .collect();
+            pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+            dense_series.push(Series {
+                label: format!("{w} rad/s, between samples"),
+                x: pts.iter().map(|p| p.0).collect(),
+                y: pts.iter().map(|p| p.1).collect(),
+            });
+        }
+    }
+    let panels = [
+        PanelPlot {
+            title: "Largest |e| at the samples, per revolution".into(),
+            x_label: "revolution after the switch-in / the step".into(),
+            y_label: "max |e| [rad/s]".into(),
+            series: rev_series,
+            log_x: false,
+            log_y: true,
+        },
+        PanelPlot {
+            title: "Error over the last revolution: 0 at the samples".into(),
+            x_label: "shaft angle θ mod 2π [sample intervals Δθ]".into(),
+            y_label: "e [rad/s]".into(),
+            series: dense_series,
+            log_x: false,
+            log_y: false,
+        },
+    ];
+    ctx.figure(
+        "rep-fig2-rejection.png",
+        "Fig. 2: rejection per revolution and the ripple between the samples",
+        "Fig. 2: the error at the samples falls by orders of magnitude each revolution; what remains is the ripple between the samples (dense trace), which a command held over Δθ cannot remove",
+        &panels,
+        2,
+    );
+}
+
+/// "One revolution later": ũ does not move for L − 1 samples after the disturbance.
+fn fig2_delay(fig: &Fig2Run<'_>) -> Measured<Measurement> {
+    let (l, t_on) = (fig.l, fig.t_on);
+    let trace = fig.trace();
+    let t = trace.t();
+    let e = fig.error();
     let first = t.iter().position(|&tt| tt > t_on);
-    let measured = match (trace.column("u_tilde"), first) {
+    match (trace.column("u_tilde"), first) {
         (None, _) => Err("the trace has no column `u_tilde`".into()),
         (Some(ut), Some(first)) if first > 0 => {
             let still = ut[first..(first + l - 1).min(ut.len())]
@@ -1345,8 +1435,7 @@ fn fig2_claims(ctx: &mut Ctx<'_>) {
             )
         }
         (Some(_), _) => Err("no sample after the switch-in, or none before it".into()),
-    };
-    ctx.claims.push(delay_spec.judge(measured));
+    }
 }
 
 /// The transients of a run over a steps reference, from rest or a flying start: for the
@@ -2160,81 +2249,155 @@ fn table_specs() -> [ClaimSpec; 4] {
     ]
 }
 
+/// One constant speed of the speed-range table.
+struct SpeedRow {
+    /// The speed (rad/s).
+    speed: f64,
+    /// The uncompensated error (at the samples, between them); `None`: the rotor stalls.
+    unc: Option<(f64, f64)>,
+    /// Spectral radius of the linear design's small-signal loop at the speed.
+    radius: f64,
+    /// One cell per design, in the order of [`SpeedRange::names`].
+    cells: Vec<Cell>,
+}
+
+/// The speed-range study, run: its rows, and what the table, the claims and the figure
+/// need besides them.
+struct SpeedRange {
+    /// The designs compared, in the order of each row's cells.
+    names: Vec<&'static str>,
+    /// One row per table speed, slowest first.
+    rows: Vec<SpeedRow>,
+    /// The plant (for the estimate of the ripple between the samples).
+    plant: FirstOrderRotor,
+    /// Largest slope of the disturbance over the angle.
+    slope: f64,
+    /// The sample angle Δθ (rad).
+    angle: f64,
+}
+
+impl SpeedRange {
+    /// The parabola estimate of the ripple between the samples at `w`.
+    fn estimate(&self, w: f64) -> f64 {
+        between_estimate(&self.plant, self.slope, self.angle, w)
+    }
+
+    /// The speeds at which design `d`'s cell satisfies `pred`.
+    fn speeds(&self, d: usize, pred: &dyn Fn(&Cell) -> bool) -> Vec<f64> {
+        self.rows
+            .iter()
+            .filter(|r| pred(&r.cells[d]))
+            .map(|r| r.speed)
+            .collect()
+    }
+
+    /// Speeds as the claims print them: first–last, and how many of the table's.
+    fn range(&self, v: &[f64]) -> String {
+        match (v.first(), v.last()) {
+            (Some(a), Some(b)) => {
+                format!("{a}–{b} rad/s ({} of {} speeds)", v.len(), self.rows.len())
+            }
+            _ => "none".into(),
+        }
+    }
+
+    /// The speeds at which design `d` is stable and rejects the disturbance.
+    fn rejects(&self, d: usize) -> Vec<f64> {
+        self.speeds(d, &|c: &Cell| c.stable && c.revs_to_reject.is_some())
+    }
+}
+
 /// The speed-range study.
 fn table_claims(ctx: &mut Ctx<'_>) {
-    let result = (|| -> Result<_, String> {
-        let (r2, _) = find_run(ctx.results, FIG2, "nonlinear")?;
-        let (r4, _) = find_run(ctx.results, FIG4, "linear")?;
-        let (r5, _) = find_run(ctx.results, FIG5, "nonlinear_k2")?;
-        let plant = first_order(&r2.scenario)?.clone();
-        let nl = r2
-            .scenario
-            .controller("nonlinear")
-            .ok_or("no nonlinear")?
-            .clone();
-        let designs = vec![
-            (
-                "linear (20 rad/s)",
-                r4.scenario.controller("linear").ok_or("no linear")?.clone(),
-            ),
-            ("nonlinear, K2 = 0 (the paper)", nl.clone()),
-            (
-                "nonlinear, low-pass K2",
-                r5.scenario
-                    .controller("nonlinear_k2")
-                    .ok_or("no nonlinear_k2")?
-                    .clone(),
-            ),
-            (
-                "nonlinear, exact interval, K2 = 0",
-                with_exact_interval(&nl)?,
-            ),
-        ];
-        Ok((plant, designs, r2.scenario.simulation, nl))
-    })();
-    let (plant, designs, sim, nl) = match result {
+    let study = match speed_range(ctx.results) {
         Ok(v) => v,
         Err(why) => {
             unmeasured_all(ctx, table_specs(), &why);
             return;
         }
     };
-    let dist = plant.input_disturbance.clone();
-    let Some(series) = series_of(&dist).cloned() else {
-        unmeasured_all(
-            ctx,
-            table_specs(),
-            "the scenario has no position disturbance",
-        );
-        return;
+    let mut md = table_markdown(&study);
+    write_table_csv(ctx, &study, &mut md);
+    table_judge(ctx, &study);
+    ctx.notes.push(md);
+    table_figure(ctx, &study);
+}
+
+/// Runs the study on the Fig. 2 plant and settings: the linear design of Fig. 4, the
+/// paper's nonlinear one, the low-pass K2 of Fig. 5 and the exact interval; why it
+/// cannot be run otherwise.
+fn speed_range(results: &Results) -> Result<SpeedRange, String> {
+    let (r2, _) = find_run(results, FIG2, "nonlinear")?;
+    let (r4, _) = find_run(results, FIG4, "linear")?;
+    let (r5, _) = find_run(results, FIG5, "nonlinear_k2")?;
+    let plant = first_order(&r2.scenario)?.clone();
+    let nl = r2
+        .scenario
+        .controller("nonlinear")
+        .ok_or("no nonlinear")?
+        .clone();
+    let designs = vec![
+        (
+            "linear (20 rad/s)",
+            r4.scenario.controller("linear").ok_or("no linear")?.clone(),
+        ),
+        ("nonlinear, K2 = 0 (the paper)", nl.clone()),
+        (
+            "nonlinear, low-pass K2",
+            r5.scenario
+                .controller("nonlinear_k2")
+                .ok_or("no nonlinear_k2")?
+                .clone(),
+        ),
+        (
+            "nonlinear, exact interval, K2 = 0",
+            with_exact_interval(&nl)?,
+        ),
+    ];
+    let sim = r2.scenario.simulation;
+    let Some(series) = series_of(&plant.input_disturbance).cloned() else {
+        return Err("the scenario has no position disturbance".into());
     };
     let slope = max_slope(&series);
     let angle = repetitive_config(&nl).map_or(TAU / 36.0, |c| c.params().sample_angle);
+    let rows = speed_rows(&plant, &designs, &sim, angle);
+    Ok(SpeedRange {
+        names: designs.iter().map(|(name, _)| *name).collect(),
+        rows,
+        plant,
+        slope,
+        angle,
+    })
+}
+
+/// Every table speed: the uncompensated error, the linear loop's radius, and each design
+/// with the disturbance switched in and from rest.
+fn speed_rows(
+    plant: &FirstOrderRotor,
+    designs: &[(&str, ControllerSpec)],
+    sim: &Simulation,
+    angle: f64,
+) -> Vec<SpeedRow> {
+    let dist = &plant.input_disturbance;
     let lin_cfg = repetitive_config(&designs[0].1)
         .ok()
         .map(|c| c.params().clone());
     let (a, b, _, psi) = plant.state_space();
-    struct Row {
-        speed: f64,
-        unc: Option<(f64, f64)>,
-        radius: f64,
-        cells: Vec<Cell>,
-    }
-    let rows: Vec<Row> = TABLE_SPEEDS
+    TABLE_SPEEDS
         .par_iter()
         .map(|&w| {
             // Every run of a row is independent: they go to the pool one by one, so that
             // the slowest row (1 rad/s: 1 ms steps for minutes of simulated time) does not
             // hold one core while the other idles.
             let (unc, runs): (_, Vec<_>) = rayon::join(
-                || uncompensated(&plant, &dist, w, angle, &sim),
+                || uncompensated(plant, dist, w, angle, sim),
                 || {
                     designs
                         .par_iter()
                         .map(|(_, d)| {
                             rayon::join(
-                                || table_run(&plant, &dist, d, w, RUN_REVS, &sim),
-                                || from_rest_run(&plant, d, w, &sim),
+                                || table_run(plant, dist, d, w, RUN_REVS, sim),
+                                || from_rest_run(plant, d, w, sim),
                             )
                         })
                         .collect()
@@ -2259,24 +2422,28 @@ fn table_claims(ctx: &mut Ctx<'_>) {
                     w,
                 )
             });
-            Row {
+            SpeedRow {
                 speed: w,
                 unc,
                 radius,
                 cells,
             }
         })
-        .collect();
+        .collect()
+}
 
-    // The markdown table.
-    let cell_text = |c: &Cell| -> String {
-        match (&c.stop, c.revs_to_reject) {
-            (Some(s), _) => format!("✗ {}", stop_word(s)),
-            (None, Some(n)) if c.stable => format!("{n} rev · {}", sci(c.residual)),
-            (None, _) if !c.stable => format!("✗ grows · {}", sci(c.residual)),
-            (None, _) => format!("— · {}", sci(c.residual)),
-        }
-    };
+/// A cell of the Markdown table: revolutions to reject and the residual, or why not.
+fn cell_text(c: &Cell) -> String {
+    match (&c.stop, c.revs_to_reject) {
+        (Some(s), _) => format!("✗ {}", stop_word(s)),
+        (None, Some(n)) if c.stable => format!("{n} rev · {}", sci(c.residual)),
+        (None, _) if !c.stable => format!("✗ grows · {}", sci(c.residual)),
+        (None, _) => format!("— · {}", sci(c.residual)),
+    }
+}
+
+/// The Markdown table, with the paragraph that says how to read it.
+fn table_markdown(study: &SpeedRange) -> String {
     let mut md = format!(
         "Speed-range study (not in the paper). Each run starts at the speed (plant and \
          compensator in equilibrium there), the disturbance (21) is switched in after \
@@ -2295,16 +2462,16 @@ fn table_claims(ctx: &mut Ctx<'_>) {
         percent(REST_SETTLED),
     );
     let _ = write!(md, "| ω [rad/s] | uncompensated | ρ(linear) |");
-    for (name, _) in &designs {
+    for name in &study.names {
         let _ = write!(md, " {name} | rest |");
     }
     let _ = writeln!(md, " between | estimate |");
     let _ = write!(md, "|---|---|---|");
-    for _ in &designs {
+    for _ in &study.names {
         let _ = write!(md, "---|---|");
     }
     let _ = writeln!(md, "---|---|");
-    for r in &rows {
+    for r in &study.rows {
         let _ = write!(
             md,
             "| {} | {} | {:.3} |",
@@ -2324,13 +2491,18 @@ fn table_claims(ctx: &mut Ctx<'_>) {
             md,
             " {} | {} |",
             sci(r.cells.get(1).map_or(f64::NAN, |c| c.between)),
-            sci(between_estimate(&plant, slope, angle, r.speed))
+            sci(study.estimate(r.speed))
         );
     }
-    // CSV beside the report.
+    md
+}
+
+/// Writes the table as CSV beside the report and points to it under the Markdown table
+/// `md`; a note if it cannot be written.
+fn write_table_csv(ctx: &mut Ctx<'_>, study: &SpeedRange, md: &mut String) {
     let mut csv =
         String::from("speed,uncompensated_at_samples,uncompensated_between,linear_radius");
-    for (name, _) in &designs {
+    for name in &study.names {
         let n = name.replace([' ', ',', '(', ')', '='], "_");
         let _ = write!(
             csv,
@@ -2338,7 +2510,7 @@ fn table_claims(ctx: &mut Ctx<'_>) {
         );
     }
     csv.push('\n');
-    for r in &rows {
+    for r in &study.rows {
         let _ = write!(
             csv,
             "{},{},{},{}",
@@ -2371,28 +2543,19 @@ fn table_claims(ctx: &mut Ctx<'_>) {
             .notes
             .push(format!("rep-speed-range.csv could not be written: {e}")),
     }
+}
 
-    // Claims from the table.
-    let speeds = |d: usize, pred: &dyn Fn(&Cell) -> bool| -> Vec<f64> {
-        rows.iter()
-            .filter(|r| pred(&r.cells[d]))
-            .map(|r| r.speed)
-            .collect()
-    };
-    let range = |v: &[f64]| -> String {
-        match (v.first(), v.last()) {
-            (Some(a), Some(b)) => format!("{a}–{b} rad/s ({} of {} speeds)", v.len(), rows.len()),
-            _ => "none".into(),
-        }
-    };
-    let rejects = |d: usize| speeds(d, &|c: &Cell| c.stable && c.revs_to_reject.is_some());
+/// The claims judged on the table (linear stability, tracking, rejection, the low-pass
+/// K2), and the note on the exact interval.
+fn table_judge(ctx: &mut Ctx<'_>, study: &SpeedRange) {
+    let rows = &study.rows;
     let all: Vec<f64> = rows.iter().map(|r| r.speed).collect();
     let subset = |members: &[f64], of: &[f64]| Observation::Members {
         members: members.to_vec(),
         of: of.to_vec(),
     };
     let [linear_spec, track_spec, reject_spec, k2_spec] = table_specs();
-    let lin_stable = speeds(0, &|c: &Cell| c.stable);
+    let lin_stable = study.speeds(0, &|c: &Cell| c.stable);
     let lin_unstable: Vec<f64> = rows
         .iter()
         .filter(|r| !r.cells[0].stable)
@@ -2411,7 +2574,7 @@ fn table_claims(ctx: &mut Ctx<'_>) {
         ],
         format!(
             "stable (simulated) at {}; unstable at {}; small-signal spectral radius > 1 at {}",
-            range(&lin_stable),
+            study.range(&lin_stable),
             lin_unstable
                 .iter()
                 .map(|w| w.to_string())
@@ -2425,7 +2588,7 @@ fn table_claims(ctx: &mut Ctx<'_>) {
         ),
     );
     ctx.claims.push(linear_spec.judge(measured));
-    let rest_ok = speeds(1, &|c: &Cell| c.from_rest.is_some());
+    let rest_ok = study.speeds(1, &|c: &Cell| c.from_rest.is_some());
     let [track_low, track_high] = TRACK_BAND;
     let (fastest, slowest) = rows
         .iter()
@@ -2439,12 +2602,12 @@ fn table_claims(ctx: &mut Ctx<'_>) {
              the speed from some revolution on, within {REST_REVS}) at {}, in {fastest}–{slowest} \
              revolutions (the echo of the start-up); the linear design from rest at {}",
             percent(REST_SETTLED),
-            range(&rest_ok),
-            range(&speeds(0, &|c: &Cell| c.from_rest.is_some()))
+            study.range(&rest_ok),
+            study.range(&study.speeds(0, &|c: &Cell| c.from_rest.is_some()))
         ),
     );
     ctx.claims.push(track_spec.judge(measured));
-    let rej = rejects(1);
+    let rej = study.rejects(1);
     let (fewest, most) = rows
         .iter()
         .filter_map(|r| r.cells[1].revs_to_reject.filter(|_| r.cells[1].stable))
@@ -2454,11 +2617,11 @@ fn table_claims(ctx: &mut Ctx<'_>) {
         format!(
             "rejected (below {} of uncompensated, in {fewest}–{most} revolutions) at {}",
             percent(REJECTED),
-            range(&rej)
+            study.range(&rej)
         ),
     );
     ctx.claims.push(reject_spec.judge(measured));
-    let rej_k2 = rejects(2);
+    let rej_k2 = study.rejects(2);
     let lowest = |v: &[f64]| v.first().copied().unwrap_or(f64::INFINITY);
     // The first revolution after the switch-in at the band's lowest speed, with and
     // without the low-pass K2.
@@ -2478,29 +2641,33 @@ fn table_claims(ctx: &mut Ctx<'_>) {
         format!(
             "low-pass K2 rejects at {} against {} for K2 = 0; in the first revolution after the \
              switch-in the largest error at {} rad/s is {} with it against {} without",
-            range(&rej_k2),
-            range(&rej),
+            study.range(&rej_k2),
+            study.range(&rej),
             REJECT_BAND[0],
             sci(first_rev_at(2)),
             sci(first_rev_at(1))
         ),
     );
     ctx.claims.push(k2_spec.judge(measured));
-    let rej_exact = rejects(3);
+    let rej_exact = study.rejects(3);
     ctx.notes.push(format!(
         "The exact-interval inner loop (`interval = \"exact\"`: the interval the model needs \
          to turn Δθ while going from ω_i to ũ_i) makes ω_{{i+1}} = ũ_i exact without \
          disturbance (tested), but it does not widen the range: it rejects at {}, the paper's \
          Δθ/ω_i at {}.",
-        range(&rej_exact),
-        range(&rej)
+        study.range(&rej_exact),
+        study.range(&rej)
     ));
-    ctx.notes.push(md);
+}
 
-    // Figure.
+/// Figure: the residual, the ripple, the revolutions to reject and the linear loop's
+/// radius over the speed.
+fn table_figure(ctx: &mut Ctx<'_>, study: &SpeedRange) {
+    let rows = &study.rows;
+    let all: Vec<f64> = rows.iter().map(|r| r.speed).collect();
     let mut res_series = Vec::new();
     let mut revs_series = Vec::new();
-    for (d, (name, _)) in designs.iter().enumerate() {
+    for (d, name) in study.names.iter().enumerate() {
         let pts: Vec<(f64, f64, f64)> = rows
             .iter()
             .filter(|r| r.cells[d].stable)
@@ -2554,10 +2721,7 @@ fn table_claims(ctx: &mut Ctx<'_>) {
                 Series {
                     label: "estimate max|v1'|Δθ²/(8Jω)".into(),
                     x: all.clone(),
-                    y: all
-                        .iter()
-                        .map(|&w| between_estimate(&plant, slope, angle, w))
-                        .collect(),
+                    y: all.iter().map(|&w| study.estimate(w)).collect(),
                 },
             ],
             log_x: true,
