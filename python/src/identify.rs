@@ -8,8 +8,8 @@
 
 use crate::errors::{config_error_at, identify_error};
 use eccentric_sim::identify::log::{Columns, Condition};
-use eccentric_sim::identify::report::{Export, OutputSpec, identify_json, write_identification};
 use eccentric_sim::identify::reference::read_reference;
+use eccentric_sim::identify::report::{Export, OutputSpec, identify_json, write_identification};
 use eccentric_sim::identify::{Options, Orders, identify_file};
 use pyo3::exceptions::PyOSError;
 use pyo3::prelude::*;
