@@ -385,31 +385,12 @@ fn measure(
 
 /// The scenario's AEC run again with its command led by half a sample.
 fn led_run(s: &Scenario) -> Option<TimeResponse> {
-    let c = s.controller(CONTROLLER)?.clone();
-    let ControllerKind::Aec {
-        config,
-        initial,
-        compensate_after,
-    } = c.kind
-    else {
-        return None;
-    };
-    let spec = eccentric_sim::scenario::ControllerSpec {
-        name: c.name,
-        kind: ControllerKind::Aec {
-            config: config
-                .with_command_lead(0.5 * s.simulation.sample_time)
-                .ok()?,
-            initial,
-            compensate_after,
-        },
-    };
-    let r = s.run_one(&spec);
-    r.stop.is_none().then_some(r.trace)
+    let lead = 0.5 * s.simulation.sample_time;
+    rerun_aec(s, |config| config.with_command_lead(lead).ok())
 }
 
 /// The scenario's AEC run again with sample time `h` (the plant integrated as finely).
-fn resampled_run(s: &Scenario, h: f64) -> Option<eccentric_sim::trace::TimeResponse> {
+fn resampled_run(s: &Scenario, h: f64) -> Option<TimeResponse> {
     use eccentric::aec::{AecConfig, AecParams};
     let mut s = s.clone();
     let ratio = s.simulation.sample_time / h;
@@ -417,6 +398,22 @@ fn resampled_run(s: &Scenario, h: f64) -> Option<eccentric_sim::trace::TimeRespo
     if let eccentric_sim::ode::Integrator::Rk4 { substeps } = &mut s.simulation.integrator {
         *substeps = ((f64::from(*substeps) * ratio).round() as u32).max(1);
     }
+    rerun_aec(&s, |config| {
+        AecConfig::new(AecParams {
+            sample_time: h,
+            ..*config.params()
+        })
+        .ok()
+    })
+}
+
+/// The scenario's AEC run on `s` with its configuration replaced by `change`'s, the
+/// initial state and switch-on kept; `None` if there is no AEC, `change` refuses, or the
+/// run stops.
+fn rerun_aec(
+    s: &Scenario,
+    change: impl FnOnce(eccentric::aec::AecConfig<f64>) -> Option<eccentric::aec::AecConfig<f64>>,
+) -> Option<TimeResponse> {
     let c = s.controller(CONTROLLER)?.clone();
     let ControllerKind::Aec {
         config,
@@ -426,15 +423,10 @@ fn resampled_run(s: &Scenario, h: f64) -> Option<eccentric_sim::trace::TimeRespo
     else {
         return None;
     };
-    let config = AecConfig::new(AecParams {
-        sample_time: h,
-        ..*config.params()
-    })
-    .ok()?;
     let spec = eccentric_sim::scenario::ControllerSpec {
         name: c.name,
         kind: ControllerKind::Aec {
-            config,
+            config: change(config)?,
             initial,
             compensate_after,
         },
