@@ -183,6 +183,26 @@ fn the_speed_log_with_the_table_on_carries_the_map_s_cogging() {
         assert!(report.contains(part), "{part}");
     }
 
+    // Orders given with --orders are fitted whatever they are: the report says which
+    // ones the noise does not tell from zero rather than that they stand out.
+    let given = out.path().join("given");
+    let mut args = vec![
+        "identify",
+        repo_str("data/odri-cogging/stopped_data.csv"),
+        "--orders",
+        "18,97",
+        "--out",
+        given.to_str().unwrap(),
+    ];
+    args.extend(columns);
+    let o = eccentric(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let report = std::fs::read_to_string(given.join("report.md")).unwrap();
+    assert!(
+        report.contains("2 order(s) fitted as given; the amplitude interval of 97 reaches zero"),
+        "{report}"
+    );
+
     // A reference that is not an identify.json: exit 2, its place named, nothing written.
     let bad = out.path().join("bad.json");
     std::fs::write(&bad, "{\"harmonics\": [{\"order\": 0}]}").unwrap();

@@ -189,7 +189,8 @@ fn claims(model: Option<&ContinuousAec>) -> [ClaimSpec; 6] {
             source: "implementation check (issue 11)".into(),
             statement: "with the command led by half a sample (`command_lead = h/2`: the \
                         estimate and the feedforward centred on the held interval), the \
-                        sampled loop tracks as the continuous loop does"
+                        sampled loop's error at its samples is the continuous loop's at the \
+                        same instants"
                 .into(),
             paper: "the paper simulates in continuous time (no hold)".into(),
             criterion: Criterion::WithinRelative {
@@ -273,8 +274,10 @@ fn measure(
     let stride = 200;
     let mut k = 0usize;
     let mut theta_cont = f64::NAN;
-    // The continuous loop's tracking error over the last second, at every step.
+    // The continuous loop's tracking error over the last second at the sample instants,
+    // where the sampled loop's is measured.
     let (mut late_sum, mut late_n) = (0.0, 0usize);
+    let h = s.simulation.sample_time;
     let (worst, v0, v_end) = lyapunov_worst_increase_visiting(model, t_end, steps, |tt, st, v| {
         if k.is_multiple_of(stride) {
             series_t.push(tt);
@@ -282,7 +285,7 @@ fn measure(
             series_v.push(v);
         }
         theta_cont = st[idx::THETA_HAT];
-        if tt >= t_end - 1.0 {
+        if tt >= t_end - 1.0 && ((tt / h).round() * h - tt).abs() < 1e-6 * h {
             let e = model.reference.at(tt).velocity - st[idx::V];
             late_sum += e * e;
             late_n += 1;
@@ -331,7 +334,7 @@ fn measure(
             target: continuous_rms,
         },
         ours: format!(
-            "RMS e over [{:.0}, {t_end}] s: continuous loop {continuous_rms:.3e} rad/s; sampled at {} ms {after:.3e} ({:.2}×); with the lead {led:.3e} ({:.2}×)",
+            "RMS e at the samples over [{:.0}, {t_end}] s: continuous loop {continuous_rms:.3e} rad/s; sampled at {} ms {after:.3e} ({:.2}×); with the lead {led:.3e} ({:.2}×)",
             t_end - 1.0,
             1e3 * s.simulation.sample_time,
             after / continuous_rms,

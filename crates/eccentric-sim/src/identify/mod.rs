@@ -197,6 +197,9 @@ pub struct Selection {
     pub candidates: Vec<Harmonic>,
     /// The orders kept.
     pub kept: Vec<u32>,
+    /// Whether the orders were chosen by the rule (else given with `--orders`, and kept
+    /// whether they stand out of the noise or not).
+    pub chosen: bool,
 }
 
 /// One part of a comparison (rows with one value of the comparison column).
@@ -580,6 +583,7 @@ fn conclude(
             rule,
             candidates: full_sorted.harmonics,
             kept,
+            chosen: matches!(o.orders, Orders::Auto { .. }),
         },
         inertia_given: o.inertia,
         coverage: collected.coverage,

@@ -3,8 +3,8 @@
 //! month ago), order by order.
 //!
 //! The question a drive engineer asks of two logs is whether they see the same cogging:
-//! the same orders, the same amplitudes and phases. For each order significant in
-//! either, [`against`] gives the two amplitudes with their intervals, their ratio, the
+//! the same orders, the same amplitudes and phases. For each order in either fit (the
+//! orders its rule kept, or those given with `--orders`), [`against`] gives the two amplitudes with their intervals, their ratio, the
 //! phase difference wrapped to `(−π, π]`, and whether the two amplitude intervals
 //! overlap (a difference that the two fits' own uncertainty does not explain when they
 //! do not). The phases compare only if both logs share the encoder's zero and the sign
@@ -46,7 +46,7 @@ pub struct Reference {
 pub struct OrderAgainst {
     /// Cycles per revolution.
     pub order: u32,
-    /// `(A_k, interval, φ_k)` in this identification, if the order is significant here.
+    /// `(A_k, interval, φ_k)` in this identification, if its fit has the order.
     pub here: Option<(f64, [f64; 2], f64)>,
     /// The same in the reference.
     pub there: Option<(f64, [f64; 2], f64)>,
@@ -87,7 +87,7 @@ pub struct Against {
     pub source: Option<String>,
     /// The reference's unit, if recorded.
     pub unit: Option<String>,
-    /// Every order significant in either: this identification's first, largest first,
+    /// Every order of either fit: this identification's first, largest first,
     /// then the reference's others in its order.
     pub orders: Vec<OrderAgainst>,
 }
@@ -162,9 +162,15 @@ pub fn read_reference(path: &Path) -> Result<Reference, String> {
                 "`harmonics[{i}].order`: order {order} is listed twice"
             )));
         }
+        let amplitude = number("amplitude")?;
+        if amplitude <= 0.0 {
+            return Err(at(format!(
+                "`harmonics[{i}].amplitude`: must be positive (a ratio is taken to it), got {amplitude}"
+            )));
+        }
         harmonics.push(ReferenceHarmonic {
             order,
-            amplitude: number("amplitude")?,
+            amplitude,
             amplitude_ci: ci,
             phase: number("phase")?,
         });
@@ -269,6 +275,14 @@ mod tests {
         );
         assert!(
             e.contains("`harmonics[1].order`: order 2 is listed twice"),
+            "{e}"
+        );
+        let e = case(
+            "zero.json",
+            r#"{"harmonics": [{"order": 2, "amplitude": 0, "amplitude_ci": [0, 0.1], "phase": 0}]}"#,
+        );
+        assert!(
+            e.contains("`harmonics[0].amplitude`: must be positive"),
             "{e}"
         );
         std::fs::remove_dir_all(&dir).unwrap();

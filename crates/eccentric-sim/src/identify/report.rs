@@ -321,7 +321,7 @@ fn against_line(r: &Against) -> String {
         .filter(|o| o.here.is_none())
         .map(|o| o.order)
         .collect();
-    let mut s = format!("{} order(s) significant in both", both.len());
+    let mut s = format!("{} order(s) in both fits", both.len());
     if !both.is_empty() {
         let ratios = both.iter().filter_map(|o| o.ratio());
         let (lo, hi) = ratios.fold((f64::INFINITY, 0.0f64), |(lo, hi), x| {
@@ -354,6 +354,13 @@ fn findings(id: &Identification, unit: &str) -> String {
     let f = &id.fit;
     let mut s = String::from("## What it finds\n\n");
     let h = &f.harmonics;
+    // Chosen orders stand out of the noise by the rule; given ones are fitted whatever
+    // they are, and an interval that reaches zero is said so.
+    let clear: Vec<u32> = h
+        .iter()
+        .filter(|x| id.selection.chosen || x.amplitude_ci[0] > 0.0)
+        .map(|x| x.order)
+        .collect();
     if h.is_empty() {
         let _ = writeln!(
             s,
@@ -361,55 +368,71 @@ fn findings(id: &Identification, unit: &str) -> String {
             id.selection.rule,
             sig(f.residual_rms)
         );
-        return s;
-    }
-    let power: f64 = h.iter().map(|x| x.amplitude * x.amplitude).sum();
-    let ripple = (power / 2.0).sqrt();
-    let _ = write!(
-        s,
-        "{} order(s) stand out of the noise. The largest is order {} at {} {unit} ({:.0} % interval [{}, {}])",
-        h.len(),
-        h[0].order,
-        sig(h[0].amplitude),
-        100.0 * f.confidence,
-        sig(h[0].amplitude_ci[0]),
-        sig(h[0].amplitude_ci[1])
-    );
-    let next: Vec<String> = h
-        .iter()
-        .skip(1)
-        .take(2)
-        .map(|x| format!("{} ({} {unit})", x.order, sig(x.amplitude)))
-        .collect();
-    if !next.is_empty() {
-        let _ = write!(s, ", then {}", next.join(" and "));
-    }
-    let _ = writeln!(
-        s,
-        ". Together they are a ripple of RMS {} {unit} (√(Σ A²/2)), {:.2} times the residual's RMS ({} {unit}).",
-        sig(ripple),
-        ripple / f.residual_rms,
-        sig(f.residual_rms)
-    );
-    if h.len() >= 2 {
-        let g = gcd(h[0].order, h[1].order);
-        if g > 1 {
-            let family: Vec<u32> = h.iter().map(|x| x.order).filter(|k| k % g == 0).collect();
-            let share: f64 = h
+    } else {
+        let power: f64 = h.iter().map(|x| x.amplitude * x.amplitude).sum();
+        let ripple = (power / 2.0).sqrt();
+        if id.selection.chosen {
+            let _ = write!(s, "{} order(s) stand out of the noise.", h.len());
+        } else {
+            let unclear: Vec<u32> = h
                 .iter()
-                .filter(|x| x.order % g == 0)
-                .map(|x| x.amplitude * x.amplitude)
-                .sum::<f64>()
-                / power;
-            let _ = writeln!(
-                s,
-                "The two largest share the divisor {g}: {:.1} % of the ripple's power is in multiples of {g} (orders {}).",
-                100.0 * share,
-                orders_list(&family)
-            );
+                .map(|x| x.order)
+                .filter(|k| !clear.contains(k))
+                .collect();
+            let _ = write!(s, "{} order(s) fitted as given", h.len());
+            if !unclear.is_empty() {
+                let _ = write!(
+                    s,
+                    "; the amplitude interval of {} reaches zero (not distinguished from the noise)",
+                    orders_list(&unclear)
+                );
+            }
+            s.push('.');
+        }
+        let _ = write!(
+            s,
+            " The largest is order {} at {} {unit} ({:.0} % interval [{}, {}])",
+            h[0].order,
+            sig(h[0].amplitude),
+            100.0 * f.confidence,
+            sig(h[0].amplitude_ci[0]),
+            sig(h[0].amplitude_ci[1])
+        );
+        let next: Vec<String> = h
+            .iter()
+            .skip(1)
+            .take(2)
+            .map(|x| format!("{} ({} {unit})", x.order, sig(x.amplitude)))
+            .collect();
+        if !next.is_empty() {
+            let _ = write!(s, ", then {}", next.join(" and "));
+        }
+        let _ = writeln!(
+            s,
+            ". Together they are a ripple of RMS {} {unit} (√(Σ A²/2)), {:.2} times the residual's RMS ({} {unit}).\n",
+            sig(ripple),
+            ripple / f.residual_rms,
+            sig(f.residual_rms)
+        );
+        if h.len() >= 2 {
+            let g = gcd(h[0].order, h[1].order);
+            if g > 1 {
+                let family: Vec<u32> = h.iter().map(|x| x.order).filter(|k| k % g == 0).collect();
+                let share: f64 = h
+                    .iter()
+                    .filter(|x| x.order % g == 0)
+                    .map(|x| x.amplitude * x.amplitude)
+                    .sum::<f64>()
+                    / power;
+                let _ = writeln!(
+                    s,
+                    "The two largest share the divisor {g}: {:.1} % of the ripple's power is in multiples of {g} (orders {}).\n",
+                    100.0 * share,
+                    orders_list(&family)
+                );
+            }
         }
     }
-    s.push('\n');
     if let Some(c) = &id.comparison
         && let Some((first, rest)) = c.parts.split_first()
     {
@@ -442,7 +465,9 @@ fn findings(id: &Identification, unit: &str) -> String {
                     continue;
                 };
                 any = true;
-                carried &= t1 > t0 && v1 < v0;
+                // "Carried" only where the speed ripple at least halves while the torque
+                // grows: a few per cent either way is not a compensation.
+                carried &= t1 > t0 && v1 < 0.5 * v0;
                 let _ = write!(
                     s,
                     " at order {k} the torque amplitude goes from {} to {} {unit} (×{:.2}) and the speed ripple from {} to {} rad/s (×{:.2});",
@@ -463,8 +488,16 @@ fn findings(id: &Identification, unit: &str) -> String {
         }
     }
     if let Some(r) = &id.reference {
-        let _ = writeln!(s, "Against `{}`: {}.\n", r.path.display(), against_line(r));
+        let _ = write!(s, "Against `{}`: {}.", r.path.display(), against_line(r));
+        if let Some(theirs) = r.unit.as_deref().filter(|u| *u != unit) {
+            let _ = write!(
+                s,
+                " The units differ (`{theirs}` there, `{unit}` here): the ratios compare different units."
+            );
+        }
+        s.push_str("\n\n");
     }
+    s.push_str("## Harmonics\n\n");
     s
 }
 
@@ -472,7 +505,7 @@ fn against_md(r: &Against, unit: &str) -> String {
     let mut s = format!("## Against `{}`\n\n", r.path.display());
     let _ = writeln!(
         s,
-        "The reference identified `{}` (unit: {}; this log: {unit}). Ratio: amplitude here over there; phase difference: here minus there, wrapped to (−π, π], meaningful if both logs share the encoder's zero. A `—` is an order not significant in that identification.\n",
+        "The reference identified `{}` (unit: {}; this log: {unit}). Ratio: amplitude here over there; phase difference: here minus there, wrapped to (−π, π], meaningful if both logs share the encoder's zero. A `—` is an order not in that identification's fit (neither chosen by its rule nor given).\n",
         r.source.as_deref().unwrap_or("an unrecorded log"),
         r.unit.as_deref().unwrap_or("not recorded"),
     );
