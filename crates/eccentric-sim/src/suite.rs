@@ -351,6 +351,33 @@ pub fn markdown(rows: &[Row]) -> String {
             .collect();
         let _ = writeln!(s, "| {c} | {pi} | {} |", cells.join(" | "));
     }
+    // What each method costs, the exact figures only (a timing per update is in the
+    // rows below): the same in every case unless a case changes it, then the range.
+    s.push_str(
+        "\n## What each method costs\n\nMemory of the compensator's state and table (bytes) and the simulated time of its calibration (s); the measured time per update is in the rows below (a timing, it varies with the machine):\n\n| method | memory (B) | calibration (s) |\n|---|---|---|\n",
+    );
+    for m in &methods {
+        let of = |value: &dyn Fn(&Row) -> Option<f64>| -> (f64, f64) {
+            rows.iter()
+                .filter(|r| r.method == *m)
+                .filter_map(value)
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), x| {
+                    (lo.min(x), hi.max(x))
+                })
+        };
+        let span = |(lo, hi): (f64, f64), digits: usize| -> String {
+            if lo > hi {
+                "—".into()
+            } else if lo == hi {
+                format!("{lo:.digits$}")
+            } else {
+                format!("{lo:.digits$}–{hi:.digits$}")
+            }
+        };
+        let memory = span(of(&|r: &Row| Some(r.memory_bytes as f64)), 0);
+        let calibration = span(of(&|r: &Row| r.calibration_s), 1);
+        let _ = writeln!(s, "| {m} | {memory} | {calibration} |");
+    }
     s.push_str(
         "\n## Every row\n\n| case | method | rms (rad/s) | peak (rad/s) | reduction | effort (N m) | calibration (s) | settling (s) | memory (B) | ns/update |\n|---|---|---|---|---|---|---|---|---|---|\n",
     );
