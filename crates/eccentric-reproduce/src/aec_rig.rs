@@ -1616,17 +1616,75 @@ fn reversal_claims() -> [ClaimSpec; 3] {
 
 /// Measures [`reversal_claims`] and draws θ̂ and the errors.
 fn reversals(results: &Results, out: &mut Out) -> Measured<[Measurement; 3]> {
+    let rv = reversal_run(results)?;
+    let plain = rv.describe("aec")?;
+    let freeze = rv.describe("aec_freeze")?;
+    let flip = rv.describe("aec_flip")?;
+    let both = rv.describe("aec_flip_freeze")?;
+    let printed = reversal_printed(&rv, &plain);
+    let flipped = reversal_flipped(&rv, &flip, &both, fig5_theta(results))?;
+    let frozen = reversal_frozen(&freeze);
+    let panels = reversal_panels(&rv)?;
+    out.figure(
+        results,
+        "aec-rig-reversal.png",
+        "Velocity reversals on the rig: v_d = 20 cos(πt/2)",
+        "Reversals: θ̂ drifts and bursts unless ẑ1, ẑ2 follow the sign of v; errors of the AEC \
+         as printed, and of the flipping AEC against the PI",
+        &panels,
+        2,
+    );
+    Ok([printed, flipped, frozen])
+}
+
+/// The reversal scenario and what every one of its runs is compared with.
+struct ReversalRun<'r> {
+    /// The scenario's result.
+    res: &'r ScenarioResult,
+    /// ω², what θ̂ should converge to.
+    w2: f64,
+    /// The late window (s).
+    l0: f64,
+    /// Its end (s).
+    l1: f64,
+    /// The PI's mean |e| over the late window (rad/s).
+    pi_error: f64,
+}
+
+/// What one AEC run shows of the reversals.
+struct Described {
+    /// Its text in the "ours" column.
+    text: String,
+    /// Whether θ̂ burst (or the run diverged).
+    burst: bool,
+    /// Its mean |e| over the late window (NaN if the run stopped).
+    late: f64,
+}
+
+/// The reversal scenario's rig, late window and PI run; why they cannot be read.
+fn reversal_run(results: &Results) -> Measured<ReversalRun<'_>> {
     let res = scenario(results, REVERSAL)?;
     let s = &res.scenario;
     let rig = rig(s)?;
     let w2 = rig.frequency().powi(2);
     let (l0, l1) = window(s, "late")?;
-    let limit = BURST_LIMIT;
     let pi = completed(res, "pi")?;
-    let q_pi = quantifiers(pi, l0, l1);
-    // A run's text, whether θ̂ burst (or the run diverged), and its late mean |e|.
-    let describe = |name: &str| -> Measured<(String, bool, f64)> {
-        let r = run(res, name)?;
+    let pi_error = quantifiers(pi, l0, l1).mean_abs_error;
+    Ok(ReversalRun {
+        res,
+        w2,
+        l0,
+        l1,
+        pi_error,
+    })
+}
+
+impl ReversalRun<'_> {
+    /// A run's text, whether θ̂ burst (or the run diverged), and its late mean |e|.
+    fn describe(&self, name: &str) -> Measured<Described> {
+        let (l0, l1) = (self.l0, self.l1);
+        let limit = BURST_LIMIT;
+        let r = run(self.res, name)?;
         let tr = &r.result.trace;
         let burst = burst_time(tr, limit)?;
         let late = if r.result.stop.is_none() {
@@ -1653,55 +1711,16 @@ fn reversals(results: &Results, out: &mut Out) -> Measured<[Measurement; 3]> {
                  {th_end:.4}"
             ),
         };
-        Ok((text, burst.is_some() || r.result.stop.is_some(), late))
-    };
-    let (plain, plain_burst, plain_late) = describe("aec")?;
-    let (freeze, freeze_burst, _) = describe("aec_freeze")?;
-    let (flip, flip_burst, flip_late) = describe("aec_flip")?;
-    let (both, both_burst, _) = describe("aec_flip_freeze")?;
-    let fig5_theta = scenario(results, FIG5)
-        .and_then(|r| completed(r, "aec").map(|t| (r, t)))
-        .and_then(|(r, t)| {
-            let (a, b) = window(&r.scenario, "after")?;
-            stats(t, "theta_hat", a, b)
+        Ok(Described {
+            text,
+            burst: burst.is_some() || r.result.stop.is_some(),
+            late,
         })
-        .map(|s| s.mean)
-        .unwrap_or(f64::NAN);
-    let printed = measurement(
-        Observation::Each(vec![
-            Observation::Fact(plain_burst),
-            Observation::Value(plain_late / q_pi.mean_abs_error),
-        ]),
-        format!(
-            "v_d = 20 cos(πt/2) on the rig, the AEC as printed: {plain}. The PI: mean |e| = {:.3}",
-            q_pi.mean_abs_error
-        ),
-    );
-    let th_flip = stats(&run(res, "aec_flip")?.result.trace, "theta_hat", l0, l1)?;
-    let flipped = measurement(
-        Observation::Each(vec![
-            Observation::Fact(!flip_burst && !both_burst),
-            Observation::Value(flip_late / q_pi.mean_abs_error),
-            Observation::Relative {
-                value: th_flip.mean,
-                target: w2,
-            },
-        ]),
-        format!(
-            "{flip}; {both}; θ̂ = {:.4} ± {:.4} vs ω² = {w2:.4} (Fig. 5: {fig5_theta:.4})",
-            th_flip.mean, th_flip.std
-        ),
-    );
-    let frozen = measurement(
-        Observation::Fact(freeze_burst),
-        format!(
-            "{freeze}: θ̂ is spoiled after the reversal, while ẑ1 re-learns at speed, not inside \
-             the band"
-        ),
-    );
-    // Figure: θ̂ of each AEC, and the errors of the flipping AEC and the PI.
-    let series = |name: &str, col: &str, from: f64, clip: f64| -> Measured<Series> {
-        let tr = &run(res, name)?.result.trace;
+    }
+
+    /// A run's column from `from` on, clipped to ±`clip`, for the figure.
+    fn clipped(&self, name: &str, col: &str, from: f64, clip: f64) -> Measured<Series> {
+        let tr = &run(self.res, name)?.result.trace;
         let x = column(tr, col)?;
         let (t, y): (Vec<f64>, Vec<f64>) = tr
             .t()
@@ -1715,20 +1734,94 @@ fn reversals(results: &Results, out: &mut Out) -> Measured<[Measurement; 3]> {
             x: t,
             y,
         })
-    };
+    }
+}
+
+/// Fig. 5's mean θ̂ after convergence, the reference for the flipping AEC's (NaN if
+/// missing).
+fn fig5_theta(results: &Results) -> f64 {
+    scenario(results, FIG5)
+        .and_then(|r| completed(r, "aec").map(|t| (r, t)))
+        .and_then(|(r, t)| {
+            let (a, b) = window(&r.scenario, "after")?;
+            stats(t, "theta_hat", a, b)
+        })
+        .map(|s| s.mean)
+        .unwrap_or(f64::NAN)
+}
+
+/// The AEC as printed: it bursts, or does worse than the PI.
+fn reversal_printed(rv: &ReversalRun<'_>, plain: &Described) -> Measurement {
+    measurement(
+        Observation::Each(vec![
+            Observation::Fact(plain.burst),
+            Observation::Value(plain.late / rv.pi_error),
+        ]),
+        format!(
+            "v_d = 20 cos(πt/2) on the rig, the AEC as printed: {}. The PI: mean |e| = {:.3}",
+            plain.text, rv.pi_error
+        ),
+    )
+}
+
+/// Flipping ẑ1, ẑ2 at reversals: no burst, better than the PI, θ̂ at ω².
+fn reversal_flipped(
+    rv: &ReversalRun<'_>,
+    flip: &Described,
+    both: &Described,
+    fig5_theta: f64,
+) -> Measured<Measurement> {
+    let w2 = rv.w2;
+    let th_flip = stats(
+        &run(rv.res, "aec_flip")?.result.trace,
+        "theta_hat",
+        rv.l0,
+        rv.l1,
+    )?;
+    Ok(measurement(
+        Observation::Each(vec![
+            Observation::Fact(!flip.burst && !both.burst),
+            Observation::Value(flip.late / rv.pi_error),
+            Observation::Relative {
+                value: th_flip.mean,
+                target: w2,
+            },
+        ]),
+        format!(
+            "{}; {}; θ̂ = {:.4} ± {:.4} vs ω² = {w2:.4} (Fig. 5: {fig5_theta:.4})",
+            flip.text, both.text, th_flip.mean, th_flip.std
+        ),
+    ))
+}
+
+/// Freezing the adaptation alone: the AEC still bursts.
+fn reversal_frozen(freeze: &Described) -> Measurement {
+    measurement(
+        Observation::Fact(freeze.burst),
+        format!(
+            "{}: θ̂ is spoiled after the reversal, while ẑ1 re-learns at speed, not inside \
+             the band",
+            freeze.text
+        ),
+    )
+}
+
+/// Figure: θ̂ of each AEC, and the errors of the flipping AEC and the PI.
+fn reversal_panels(rv: &ReversalRun<'_>) -> Measured<Vec<PanelPlot>> {
+    let (w2, l1) = (rv.w2, rv.l1);
     let omega = Series {
         label: "ω²".into(),
-        x: vec![0.0, s.simulation.duration],
+        x: vec![0.0, rv.res.scenario.simulation.duration],
         y: vec![w2, w2],
     };
-    let panels = vec![
+    Ok(vec![
         PanelPlot {
             title: "θ̂ without flipping (clipped to ±2)".into(),
             x_label: "t [s]".into(),
             y_label: "θ̂ [-]".into(),
             series: vec![
-                series("aec", "theta_hat", 0.0, 2.0)?,
-                series("aec_freeze", "theta_hat", 0.0, 2.0)?,
+                rv.clipped("aec", "theta_hat", 0.0, 2.0)?,
+                rv.clipped("aec_freeze", "theta_hat", 0.0, 2.0)?,
             ],
             log_x: false,
             log_y: false,
@@ -1738,8 +1831,8 @@ fn reversals(results: &Results, out: &mut Out) -> Measured<[Measurement; 3]> {
             x_label: "t [s]".into(),
             y_label: "θ̂ [-]".into(),
             series: vec![
-                series("aec_flip", "theta_hat", 0.0, 2.0)?,
-                series("aec_flip_freeze", "theta_hat", 0.0, 2.0)?,
+                rv.clipped("aec_flip", "theta_hat", 0.0, 2.0)?,
+                rv.clipped("aec_flip_freeze", "theta_hat", 0.0, 2.0)?,
                 omega,
             ],
             log_x: false,
@@ -1749,7 +1842,7 @@ fn reversals(results: &Results, out: &mut Out) -> Measured<[Measurement; 3]> {
             title: "Tracking error, the AEC as printed (clipped to ±5)".into(),
             x_label: "t [s]".into(),
             y_label: "error [rad/s]".into(),
-            series: vec![series("aec", "error", 0.0, 5.0)?],
+            series: vec![rv.clipped("aec", "error", 0.0, 5.0)?],
             log_x: false,
             log_y: false,
         },
@@ -1758,23 +1851,13 @@ fn reversals(results: &Results, out: &mut Out) -> Measured<[Measurement; 3]> {
             x_label: "t [s]".into(),
             y_label: "error [rad/s]".into(),
             series: vec![
-                series("pi", "error", l1 - 8.0, 5.0)?,
-                series("aec_flip", "error", l1 - 8.0, 5.0)?,
+                rv.clipped("pi", "error", l1 - 8.0, 5.0)?,
+                rv.clipped("aec_flip", "error", l1 - 8.0, 5.0)?,
             ],
             log_x: false,
             log_y: false,
         },
-    ];
-    out.figure(
-        results,
-        "aec-rig-reversal.png",
-        "Velocity reversals on the rig: v_d = 20 cos(πt/2)",
-        "Reversals: θ̂ drifts and bursts unless ẑ1, ẑ2 follow the sign of v; errors of the AEC \
-         as printed, and of the flipping AEC against the PI",
-        &panels,
-        2,
-    );
-    Ok([printed, flipped, frozen])
+    ])
 }
 
 #[cfg(test)]

@@ -742,219 +742,259 @@ fn growth(trace: &TimeResponse, reference: f64) -> Option<(f64, f64, f64, f64)> 
 /// Fig. 11: the gradient's instability, the augmented error's cancellation and what
 /// the sampling leaves of it.
 fn fig11_claims(out: &mut Part<'_>, res: &ScenarioResult) -> [Measured<Measurement>; 3] {
-    let s = &res.scenario;
-    let w = late_window(s);
+    let w = late_window(&res.scenario);
     let open = completed(res, "open_loop").and_then(|t| late_rms(t, w).map(|r| (t, r)));
-
-    // The gradient goes unstable.
-    let grad = (|| -> Measured<Measurement> {
-        let (ol_trace, _) = open.clone()?;
-        let ol_peak = ol_trace
-            .column("y")
-            .map_or(0.0, |y| y.iter().fold(0.0, |m: f64, v| m.max(v.abs())));
-        let r = run(res, "gradient")?;
-        let Some(stop) = &r.result.stop else {
-            // The sampled loop did not diverge: the claim fails whatever the continuous
-            // loop does, and there is no growth to fit.
-            let late = late_rms(&r.result.trace, w)?;
-            return Ok(Measurement {
-                observation: Observation::Each(vec![
-                    Observation::Fact(false),
-                    Observation::Value(f64::NAN),
-                ]),
-                ours: format!("the run completed; late RMS y = {late:.3e}"),
-            });
-        };
-        let (rate, r2, a, b) = growth(&r.result.trace, ol_peak).ok_or("no growth phase found")?;
-        // The continuous-time loop, to show the instability is the algorithm's.
-        let cont_stop = continuous_divergence(s, "gradient")?;
-        Ok(Measurement {
-            // The sampled loop diverged (it stopped); whether both did is the continuous
-            // loop's answer.
-            observation: Observation::Each(vec![
-                Observation::Fact(cont_stop.is_some()),
-                Observation::Value(rate),
-            ]),
-            ours: format!(
-                "sampled loop: {} at t = {:.2} s; max|y| per 0.1 s grows as e^(λt), λ = \
-                 {rate:.1} 1/s (doubling every {:.0} ms; fit over [{a:.2}, {b:.2}] s, R² = \
-                 {r2:.2}; the growth comes in bursts as ω_d sweeps); continuous-time loop \
-                 ({CONTINUOUS_TEXT}): {}",
-                stop.reason,
-                stop.t,
-                1e3 * std::f64::consts::LN_2 / rate,
-                match cont_stop {
-                    Some(t) => format!(
-                        "diverges too (a state above {:.0e} at t = {t:.2} s)",
-                        s.simulation.divergence_threshold
-                    ),
-                    None => "stays bounded".into(),
-                }
-            ),
-        })
-    })();
-
-    // The augmented error drives the output to zero.
-    let ae = (|| -> Measured<Measurement> {
-        let (_, ol) = open.clone()?;
-        let trace = completed(res, "augmented_error")?;
-        let r = late_rms(trace, w)?;
-        let ratio = r / ol;
-        let spec = spec(s, "augmented_error")?;
-        let m = continuous(s, spec)?;
-        let ts = m
-            .nominal_parameters()
-            .ok_or("the disturbance is not a single fundamental")?;
-        let th = [column(trace, "theta_c"), column(trace, "theta_s")];
-        let k = th[0].len().saturating_sub(1);
-        let gap = (th[0][k] - ts[0]).hypot(th[1][k] - ts[1]);
-        Ok(Measurement {
-            observation: Observation::Relative {
-                value: r,
-                target: ol,
-            },
-            ours: format!(
-                "late RMS y = {r:.2e} = {} of open loop ({ol:.3}); θ({:.0} s) = ({:.4}, \
-                 {:.4}), ‖θ − θ*‖ = {gap:.1e}",
-                pct(ratio),
-                s.simulation.duration,
-                th[0][k],
-                th[1][k]
-            ),
-        })
-    })();
-
-    // What is left: the hold, and what the discretisation choices buy.
-    let floor = (|| -> Measured<Measurement> {
-        let (_, ol) = open.clone()?;
-        let spec0 = spec(s, "augmented_error")?;
-        let (plant, _) = lti(s)?;
-        let p = profile(plant)?;
-        let m = continuous(s, spec0)?;
-        let ts = m
-            .nominal_parameters()
-            .ok_or("the disturbance is not a single fundamental")?;
-        let d_u = plant.system().d()[(0, 0)];
-        let mut rows = Vec::new();
-        let mut deviations = Vec::new();
-        for h in HOLD_SAMPLE_TIMES {
-            let sim = resampled(s, h, s.simulation.duration);
-            let mut sp = spec0.clone();
-            sp.sample_time = h;
-            sp.command_lead = h / 2.0;
-            let tr = simulate_spec(s, &sp, &sim)?;
-            if tr.stop.is_some() {
-                return Err(format!("the run at h = {h} s stopped"));
-            }
-            let got = late_rms(&tr.trace, w)?;
-            // The feedthrough shows u_{k−1}, centred half a sample before t_k:
-            // |D| |θ*| ω_d h/2 in amplitude, over the late window.
-            let n = 20_000;
-            let ms: f64 = (0..n)
-                .map(|k| {
-                    let t = w.0 + (w.1 - w.0) * k as f64 / n as f64;
-                    let a = d_u.abs() * ts[0].hypot(ts[1]) * p.frequency(t) * h / 2.0;
-                    a * a / 2.0
-                })
-                .sum::<f64>()
-                / n as f64;
-            let predicted = ms.sqrt();
-            deviations.push((got / predicted - 1.0).abs());
-            rows.push(format!(
-                "h = {} ms: {} of open loop, the hold predicts {}",
-                h * 1e3,
-                pct(got / ol),
-                pct(predicted / ol)
-            ));
-        }
-        let mut naive = spec0.clone();
-        naive.regressor_discretization = Discretization::Zoh;
-        naive.command_lead = 0.0;
-        let tr = simulate_spec(s, &naive, &s.simulation)?;
-        let naive_ratio = match &tr.stop {
-            None => pct(late_rms(&tr.trace, w)? / ol),
-            Some(st) => format!("diverged at {:.2} s", st.t),
-        };
-        Ok(Measurement {
-            observation: Observation::Values(deviations),
-            ours: format!(
-                "{}; with the naive sampling (regressor filtered by the ZOH model, command at \
-                 α_k without lead) the late RMS is {naive_ratio}",
-                rows.join("; ")
-            ),
-        })
-    })();
-
-    // Fig. 11 figure.
+    let grad = fig11_gradient(res, w, &open);
+    let ae = fig11_augmented(res, w, &open);
+    let floor = fig11_floor(res, w, &open);
     if let (Ok((ol_trace, _)), Some(g), Ok(ae)) = (
         open.clone(),
         res.run("gradient"),
         completed(res, "augmented_error"),
     ) {
-        let (et, ey) = envelope(&g.result.trace, 0.1);
-        let (ot, oy) = envelope(ol_trace, 0.1);
-        let mut grad_series = vec![
-            series("gradient, max |y| per 0.1 s", et, ey),
-            series("open loop, max |y| per 0.1 s", ot, oy),
-        ];
-        if let Ok((sum_t, max_t)) = (|| -> Measured<(Vec<f64>, Vec<f64>)> {
-            let ol_peak = ol_trace
-                .column("y")
-                .map_or(0.0, |y| y.iter().fold(0.0, |m: f64, v| m.max(v.abs())));
-            let (rate, _, a, b) = growth(&g.result.trace, ol_peak).ok_or("")?;
-            let (bt, by) = envelope(&g.result.trace, 0.1);
-            let first = bt.iter().position(|t| *t >= a).ok_or("")?;
-            let x: Vec<f64> = bt[first..].to_vec();
-            let y: Vec<f64> = by[first..].iter().map(|v| v.ln()).collect();
-            let (_, c, _) = fit_line(&x, &y);
-            Ok((vec![a, b], vec![(rate * a + c).exp(), (rate * b + c).exp()]))
-        })() {
-            grad_series.push(series("fitted e^(λt)", sum_t, max_t));
-        }
-        let t = ae.t().to_vec();
-        let panels = [
-            panel(
-                "Pseudo-gradient, g = 100 (Fig. 11 top): |y| envelope, log scale",
-                "max |y| [m/s²]",
-                true,
-                grad_series,
-            ),
-            panel(
-                "Augmented error, g = 100 (Fig. 11 bottom)",
-                "y [m/s²]",
-                false,
-                vec![series("augmented error", t.clone(), column(ae, "y"))],
-            ),
-            panel(
-                "Augmented error: parameters θ",
-                "θ [N]",
-                false,
-                vec![
-                    series("θ_c", t.clone(), column(ae, "theta_c")),
-                    series("θ_s", t, column(ae, "theta_s")),
-                ],
-            ),
-            panel("Augmented error, the last 2 s (zoom)", "y [m/s²]", false, {
-                let end = w.1;
-                let start = ae.t().partition_point(|x| *x < end - 2.0);
-                vec![series(
-                    "y",
-                    ae.t()[start..].to_vec(),
-                    column(ae, "y")[start..].to_vec(),
-                )]
-            }),
-        ];
-        out.figure(
-            "afc-fig11.png",
-            "AFC, Fig. 11: pseudo-gradient vs augmented error, g = 100",
-            "Fig. 11 reproduced: the pseudo-gradient diverges (log envelope, with the fitted \
-             exponential), the augmented error cancels the disturbance; θ converges to θ* = \
-             (−0.540, −0.841)",
-            &panels,
-            2,
-        );
+        fig11_figure(out, w, ol_trace, &g.result.trace, ae);
     }
     [grad, ae, floor]
+}
+
+/// The open loop over Fig. 11's late window: its trace and its late RMS.
+type OpenLoop<'r> = Measured<(&'r TimeResponse, f64)>;
+
+/// Largest |y| of a trace (0 without the column).
+fn peak_y(trace: &TimeResponse) -> f64 {
+    trace
+        .column("y")
+        .map_or(0.0, |y| y.iter().fold(0.0, |m: f64, v| m.max(v.abs())))
+}
+
+/// The gradient goes unstable: the sampled loop stops, its growth rate, and whether the
+/// continuous-time loop diverges too.
+fn fig11_gradient(
+    res: &ScenarioResult,
+    w: (f64, f64),
+    open: &OpenLoop<'_>,
+) -> Measured<Measurement> {
+    let s = &res.scenario;
+    let (ol_trace, _) = open.clone()?;
+    let ol_peak = peak_y(ol_trace);
+    let r = run(res, "gradient")?;
+    let Some(stop) = &r.result.stop else {
+        // The sampled loop did not diverge: the claim fails whatever the continuous
+        // loop does, and there is no growth to fit.
+        let late = late_rms(&r.result.trace, w)?;
+        return Ok(Measurement {
+            observation: Observation::Each(vec![
+                Observation::Fact(false),
+                Observation::Value(f64::NAN),
+            ]),
+            ours: format!("the run completed; late RMS y = {late:.3e}"),
+        });
+    };
+    let (rate, r2, a, b) = growth(&r.result.trace, ol_peak).ok_or("no growth phase found")?;
+    // The continuous-time loop, to show the instability is the algorithm's.
+    let cont_stop = continuous_divergence(s, "gradient")?;
+    Ok(Measurement {
+        // The sampled loop diverged (it stopped); whether both did is the continuous
+        // loop's answer.
+        observation: Observation::Each(vec![
+            Observation::Fact(cont_stop.is_some()),
+            Observation::Value(rate),
+        ]),
+        ours: format!(
+            "sampled loop: {} at t = {:.2} s; max|y| per 0.1 s grows as e^(λt), λ = \
+             {rate:.1} 1/s (doubling every {:.0} ms; fit over [{a:.2}, {b:.2}] s, R² = \
+             {r2:.2}; the growth comes in bursts as ω_d sweeps); continuous-time loop \
+             ({CONTINUOUS_TEXT}): {}",
+            stop.reason,
+            stop.t,
+            1e3 * std::f64::consts::LN_2 / rate,
+            match cont_stop {
+                Some(t) => format!(
+                    "diverges too (a state above {:.0e} at t = {t:.2} s)",
+                    s.simulation.divergence_threshold
+                ),
+                None => "stays bounded".into(),
+            }
+        ),
+    })
+}
+
+/// The augmented error drives the output to zero and θ to θ*.
+fn fig11_augmented(
+    res: &ScenarioResult,
+    w: (f64, f64),
+    open: &OpenLoop<'_>,
+) -> Measured<Measurement> {
+    let s = &res.scenario;
+    let (_, ol) = open.clone()?;
+    let trace = completed(res, "augmented_error")?;
+    let r = late_rms(trace, w)?;
+    let ratio = r / ol;
+    let spec = spec(s, "augmented_error")?;
+    let m = continuous(s, spec)?;
+    let ts = m
+        .nominal_parameters()
+        .ok_or("the disturbance is not a single fundamental")?;
+    let th = [column(trace, "theta_c"), column(trace, "theta_s")];
+    let k = th[0].len().saturating_sub(1);
+    let gap = (th[0][k] - ts[0]).hypot(th[1][k] - ts[1]);
+    Ok(Measurement {
+        observation: Observation::Relative {
+            value: r,
+            target: ol,
+        },
+        ours: format!(
+            "late RMS y = {r:.2e} = {} of open loop ({ol:.3}); θ({:.0} s) = ({:.4}, \
+             {:.4}), ‖θ − θ*‖ = {gap:.1e}",
+            pct(ratio),
+            s.simulation.duration,
+            th[0][k],
+            th[1][k]
+        ),
+    })
+}
+
+/// The late RMS the hold predicts at sample time `h`: the feedthrough shows u_{k−1},
+/// centred half a sample before t_k, |D| |θ*| ω_d h/2 in amplitude, over the late window.
+fn hold_predicted(d_u: f64, ts: [f64; 2], p: &FrequencyProfile, h: f64, w: (f64, f64)) -> f64 {
+    let n = 20_000;
+    let ms: f64 = (0..n)
+        .map(|k| {
+            let t = w.0 + (w.1 - w.0) * k as f64 / n as f64;
+            let a = d_u.abs() * ts[0].hypot(ts[1]) * p.frequency(t) * h / 2.0;
+            a * a / 2.0
+        })
+        .sum::<f64>()
+        / n as f64;
+    ms.sqrt()
+}
+
+/// What is left: the hold, and what the discretisation choices buy.
+fn fig11_floor(res: &ScenarioResult, w: (f64, f64), open: &OpenLoop<'_>) -> Measured<Measurement> {
+    let s = &res.scenario;
+    let (_, ol) = open.clone()?;
+    let spec0 = spec(s, "augmented_error")?;
+    let (plant, _) = lti(s)?;
+    let p = profile(plant)?;
+    let m = continuous(s, spec0)?;
+    let ts = m
+        .nominal_parameters()
+        .ok_or("the disturbance is not a single fundamental")?;
+    let d_u = plant.system().d()[(0, 0)];
+    let mut rows = Vec::new();
+    let mut deviations = Vec::new();
+    for h in HOLD_SAMPLE_TIMES {
+        let sim = resampled(s, h, s.simulation.duration);
+        let mut sp = spec0.clone();
+        sp.sample_time = h;
+        sp.command_lead = h / 2.0;
+        let tr = simulate_spec(s, &sp, &sim)?;
+        if tr.stop.is_some() {
+            return Err(format!("the run at h = {h} s stopped"));
+        }
+        let got = late_rms(&tr.trace, w)?;
+        let predicted = hold_predicted(d_u, ts, &p, h, w);
+        deviations.push((got / predicted - 1.0).abs());
+        rows.push(format!(
+            "h = {} ms: {} of open loop, the hold predicts {}",
+            h * 1e3,
+            pct(got / ol),
+            pct(predicted / ol)
+        ));
+    }
+    let mut naive = spec0.clone();
+    naive.regressor_discretization = Discretization::Zoh;
+    naive.command_lead = 0.0;
+    let tr = simulate_spec(s, &naive, &s.simulation)?;
+    let naive_ratio = match &tr.stop {
+        None => pct(late_rms(&tr.trace, w)? / ol),
+        Some(st) => format!("diverged at {:.2} s", st.t),
+    };
+    Ok(Measurement {
+        observation: Observation::Values(deviations),
+        ours: format!(
+            "{}; with the naive sampling (regressor filtered by the ZOH model, command at \
+             α_k without lead) the late RMS is {naive_ratio}",
+            rows.join("; ")
+        ),
+    })
+}
+
+/// The fitted exponential over the gradient's growth phase, for the envelope panel.
+fn fitted_growth(gradient: &TimeResponse, ol_trace: &TimeResponse) -> Option<Series> {
+    let (rate, _, a, b) = growth(gradient, peak_y(ol_trace))?;
+    let (bt, by) = envelope(gradient, 0.1);
+    let first = bt.iter().position(|t| *t >= a)?;
+    let x: Vec<f64> = bt[first..].to_vec();
+    let y: Vec<f64> = by[first..].iter().map(|v| v.ln()).collect();
+    let (_, c, _) = fit_line(&x, &y);
+    Some(series(
+        "fitted e^(λt)",
+        vec![a, b],
+        vec![(rate * a + c).exp(), (rate * b + c).exp()],
+    ))
+}
+
+/// Figure: the gradient's envelope against the open loop, the augmented error's output,
+/// its parameters and its last 2 s.
+fn fig11_figure(
+    out: &mut Part<'_>,
+    w: (f64, f64),
+    ol_trace: &TimeResponse,
+    gradient: &TimeResponse,
+    ae: &TimeResponse,
+) {
+    let (et, ey) = envelope(gradient, 0.1);
+    let (ot, oy) = envelope(ol_trace, 0.1);
+    let mut grad_series = vec![
+        series("gradient, max |y| per 0.1 s", et, ey),
+        series("open loop, max |y| per 0.1 s", ot, oy),
+    ];
+    if let Some(fitted) = fitted_growth(gradient, ol_trace) {
+        grad_series.push(fitted);
+    }
+    let t = ae.t().to_vec();
+    let panels = [
+        panel(
+            "Pseudo-gradient, g = 100 (Fig. 11 top): |y| envelope, log scale",
+            "max |y| [m/s²]",
+            true,
+            grad_series,
+        ),
+        panel(
+            "Augmented error, g = 100 (Fig. 11 bottom)",
+            "y [m/s²]",
+            false,
+            vec![series("augmented error", t.clone(), column(ae, "y"))],
+        ),
+        panel(
+            "Augmented error: parameters θ",
+            "θ [N]",
+            false,
+            vec![
+                series("θ_c", t.clone(), column(ae, "theta_c")),
+                series("θ_s", t, column(ae, "theta_s")),
+            ],
+        ),
+        panel("Augmented error, the last 2 s (zoom)", "y [m/s²]", false, {
+            let end = w.1;
+            let start = ae.t().partition_point(|x| *x < end - 2.0);
+            vec![series(
+                "y",
+                ae.t()[start..].to_vec(),
+                column(ae, "y")[start..].to_vec(),
+            )]
+        }),
+    ];
+    out.figure(
+        "afc-fig11.png",
+        "AFC, Fig. 11: pseudo-gradient vs augmented error, g = 100",
+        "Fig. 11 reproduced: the pseudo-gradient diverges (log envelope, with the fitted \
+         exponential), the augmented error cancels the disturbance; θ converges to θ* = \
+         (−0.540, −0.841)",
+        &panels,
+        2,
+    );
 }
 
 /// Lemma 1, exponential convergence, Theorem 1 and the discretisation, on Fig. 11's loop.
@@ -964,181 +1004,223 @@ fn theory_claims(out: &mut Part<'_>, res: &ScenarioResult) -> [Measured<Measurem
         Ok(spec0) => spec0,
         Err(why) => return unmeasured(&why),
     };
-    let mut lemma_plot: Vec<Series> = Vec::new();
-    // Lemma 1 along the continuous loop.
-    let lemma = (|| -> Measured<Measurement> {
-        let m = continuous(s, spec0)?;
-        let ts = m
-            .nominal_parameters()
-            .ok_or("the disturbance is not a single fundamental")?;
-        let mut x = m.initial_state(spec0.theta0);
-        let outputs = (s.simulation.duration / CONTINUOUS_OUTPUT).round() as usize;
-        let mut last = f64::INFINITY;
-        let (mut worst, mut first, mut pts_t, mut pts_n) =
-            (f64::NEG_INFINITY, f64::NAN, Vec::new(), Vec::new());
-        let mut k = 0usize;
-        let stop = m.integrate_adaptive(
-            &mut x,
-            0.0,
-            s.simulation.duration,
-            outputs,
-            CONTINUOUS_RTOL,
-            1e9,
-            |t, x| {
-                let l = m.layout();
-                let n = (x[l.theta()] - ts[0]).hypot(x[l.theta() + 1] - ts[1]);
-                if first.is_nan() {
-                    first = n;
-                }
-                worst = worst.max(n - last);
-                last = n;
-                if k.is_multiple_of(10) {
-                    pts_t.push(t);
-                    pts_n.push(n);
-                }
-                k += 1;
-            },
-        );
-        if stop.is_some() {
-            return Err("the continuous loop diverged".into());
-        }
-        // Exponential convergence: fit ln‖φ‖ while it is above 1e-10.
-        let upto = pts_n.iter().position(|n| *n < 1e-10).unwrap_or(pts_n.len());
-        let ln: Vec<f64> = pts_n[..upto].iter().map(|v| v.ln()).collect();
-        let (rate, _, r2) = fit_line(&pts_t[..upto], &ln);
-        lemma_plot.push(series("continuous loop", pts_t.clone(), pts_n.clone()));
-        Ok(Measurement {
-            observation: Observation::Each(vec![
-                Observation::Relative {
-                    value: worst,
-                    target: first,
-                },
-                Observation::Value(rate),
-                Observation::Value(r2),
-            ]),
-            ours: format!(
-                "continuous loop of Fig. 11 ({CONTINUOUS_TEXT}): ‖φ‖ from {first:.3} to \
-                 {last:.1e} at {:.0} s; largest increase between readings {:.1e} (relative \
-                 to ‖φ(0)‖); fitted \
-                 ln‖φ‖ slope −{:.2} 1/s (R² = {r2:.2}) over [0, {:.1}] s",
-                s.simulation.duration,
-                worst.max(0.0) / first,
-                -rate,
-                pts_t.get(upto.saturating_sub(1)).copied().unwrap_or(0.0)
-            ),
-        })
-    })();
-    if let Ok(trace) = completed(res, "augmented_error")
-        && let Some(ts) = continuous(s, spec0)
-            .ok()
-            .and_then(|m| m.nominal_parameters())
-    {
-        let n: Vec<f64> = column(trace, "theta_c")
-            .iter()
-            .zip(column(trace, "theta_s"))
-            .map(|(a, b)| (a - ts[0]).hypot(b - ts[1]))
-            .collect();
-        lemma_plot.push(series("sampled loop, h = 1 ms", trace.t().to_vec(), n));
+    let mut plots = TheoryPlots::default();
+    let lemma = lemma_claim(s, spec0, &mut plots);
+    if let Some(sampled) = sampled_distance(res, spec0) {
+        plots.lemma.push(sampled);
     }
+    let conv = convergence_claim(s, spec0, &mut plots);
+    let ltv = ltv_claim(res, spec0, &mut plots);
+    theory_figure(out, plots);
+    [lemma, conv, ltv]
+}
 
-    // The sampled loop converges to the continuous one.
-    let mut conv_plot = Vec::new();
-    let conv = (|| -> Measured<Measurement> {
-        let horizon = 5.0;
-        let m = continuous(s, spec0)?;
-        let mut x = m.initial_state(spec0.theta0);
-        let outputs = (horizon / CONTINUOUS_OUTPUT).round() as usize;
-        let (mut ct, mut cth) = (Vec::new(), Vec::new());
-        let stride = (1e-2 / CONTINUOUS_OUTPUT).round() as usize;
-        let mut k = 0usize;
-        m.integrate_adaptive(
-            &mut x,
-            0.0,
-            horizon,
-            outputs,
-            CONTINUOUS_RTOL,
-            1e9,
-            |t, x| {
-                if k.is_multiple_of(stride) {
-                    let l = m.layout();
-                    ct.push(t);
-                    cth.push([x[l.theta()], x[l.theta() + 1]]);
-                }
-                k += 1;
+/// What the theory claims draw, gathered as they are measured (a step that fails part way
+/// keeps what it drew).
+#[derive(Default)]
+struct TheoryPlots {
+    /// ‖θ − θ*‖ of the continuous loop and the sampled one.
+    lemma: Vec<Series>,
+    /// θ_c per sample time (0: the continuous loop): `(h, t, θ_c)`.
+    conv: Vec<(f64, Vec<f64>, Vec<f64>)>,
+    /// The difference of the two forms' commands.
+    ltv: Vec<Series>,
+}
+
+/// Lemma 1 along the continuous loop: ‖φ‖ never increases, and falls exponentially.
+fn lemma_claim(s: &Scenario, spec0: &AfcSpec, plots: &mut TheoryPlots) -> Measured<Measurement> {
+    let m = continuous(s, spec0)?;
+    let ts = m
+        .nominal_parameters()
+        .ok_or("the disturbance is not a single fundamental")?;
+    let mut x = m.initial_state(spec0.theta0);
+    let outputs = (s.simulation.duration / CONTINUOUS_OUTPUT).round() as usize;
+    let mut last = f64::INFINITY;
+    let (mut worst, mut first, mut pts_t, mut pts_n) =
+        (f64::NEG_INFINITY, f64::NAN, Vec::new(), Vec::new());
+    let mut k = 0usize;
+    let stop = m.integrate_adaptive(
+        &mut x,
+        0.0,
+        s.simulation.duration,
+        outputs,
+        CONTINUOUS_RTOL,
+        1e9,
+        |t, x| {
+            let l = m.layout();
+            let n = (x[l.theta()] - ts[0]).hypot(x[l.theta() + 1] - ts[1]);
+            if first.is_nan() {
+                first = n;
+            }
+            worst = worst.max(n - last);
+            last = n;
+            if k.is_multiple_of(10) {
+                pts_t.push(t);
+                pts_n.push(n);
+            }
+            k += 1;
+        },
+    );
+    if stop.is_some() {
+        return Err("the continuous loop diverged".into());
+    }
+    // Exponential convergence: fit ln‖φ‖ while it is above 1e-10.
+    let upto = pts_n.iter().position(|n| *n < 1e-10).unwrap_or(pts_n.len());
+    let ln: Vec<f64> = pts_n[..upto].iter().map(|v| v.ln()).collect();
+    let (rate, _, r2) = fit_line(&pts_t[..upto], &ln);
+    plots
+        .lemma
+        .push(series("continuous loop", pts_t.clone(), pts_n.clone()));
+    Ok(Measurement {
+        observation: Observation::Each(vec![
+            Observation::Relative {
+                value: worst,
+                target: first,
             },
-        );
-        let mut gaps = Vec::new();
-        for h in CONVERGENCE_SAMPLE_TIMES {
-            let mut sp = spec0.clone();
-            sp.sample_time = h;
-            sp.command_lead = h / 2.0;
-            let tr = simulate_spec(s, &sp, &resampled(s, h, horizon))?;
-            let (tc, ts_) = (column(&tr.trace, "theta_c"), column(&tr.trace, "theta_s"));
-            let gap = ct
-                .iter()
-                .zip(&cth)
-                .filter_map(|(t, th)| {
-                    let k = (t / h).round() as usize;
-                    (k < tc.len()).then(|| (tc[k] - th[0]).hypot(ts_[k] - th[1]))
-                })
-                .fold(0.0, f64::max);
-            conv_plot.push((h, tr.trace.t().to_vec(), tc));
-            gaps.push((h, gap));
-        }
-        conv_plot.push((0.0, ct.clone(), cth.iter().map(|v| v[0]).collect()));
-        let (text, ratios) = crate::refinement(&gaps);
-        Ok(Measurement {
-            ours: format!("max over [0, {horizon}] s of ‖θ_sampled − θ_continuous‖: {text}"),
-            observation: Observation::Values(ratios),
-        })
-    })();
+            Observation::Value(rate),
+            Observation::Value(r2),
+        ]),
+        ours: format!(
+            "continuous loop of Fig. 11 ({CONTINUOUS_TEXT}): ‖φ‖ from {first:.3} to \
+             {last:.1e} at {:.0} s; largest increase between readings {:.1e} (relative \
+             to ‖φ(0)‖); fitted \
+             ln‖φ‖ slope −{:.2} 1/s (R² = {r2:.2}) over [0, {:.1}] s",
+            s.simulation.duration,
+            worst.max(0.0) / first,
+            -rate,
+            pts_t.get(upto.saturating_sub(1)).copied().unwrap_or(0.0)
+        ),
+    })
+}
 
-    // Theorem 1: the LTV form gives the same command.
-    let mut ltv_plot = Vec::new();
-    let ltv = (|| -> Measured<Measurement> {
-        let ae = completed(res, "augmented_error")?;
+/// ‖θ − θ*‖ of the sampled loop (h = 1 ms), for the Lemma 1 panel.
+fn sampled_distance(res: &ScenarioResult, spec0: &AfcSpec) -> Option<Series> {
+    let trace = completed(res, "augmented_error").ok()?;
+    let ts = continuous(&res.scenario, spec0)
+        .ok()
+        .and_then(|m| m.nominal_parameters())?;
+    let n: Vec<f64> = column(trace, "theta_c")
+        .iter()
+        .zip(column(trace, "theta_s"))
+        .map(|(a, b)| (a - ts[0]).hypot(b - ts[1]))
+        .collect();
+    Some(series("sampled loop, h = 1 ms", trace.t().to_vec(), n))
+}
+
+/// The sampled loop converges to the continuous one as the sample time shrinks.
+fn convergence_claim(
+    s: &Scenario,
+    spec0: &AfcSpec,
+    plots: &mut TheoryPlots,
+) -> Measured<Measurement> {
+    let horizon = 5.0;
+    let m = continuous(s, spec0)?;
+    let mut x = m.initial_state(spec0.theta0);
+    let outputs = (horizon / CONTINUOUS_OUTPUT).round() as usize;
+    let (mut ct, mut cth) = (Vec::new(), Vec::new());
+    let stride = (1e-2 / CONTINUOUS_OUTPUT).round() as usize;
+    let mut k = 0usize;
+    m.integrate_adaptive(
+        &mut x,
+        0.0,
+        horizon,
+        outputs,
+        CONTINUOUS_RTOL,
+        1e9,
+        |t, x| {
+            if k.is_multiple_of(stride) {
+                let l = m.layout();
+                ct.push(t);
+                cth.push([x[l.theta()], x[l.theta() + 1]]);
+            }
+            k += 1;
+        },
+    );
+    let mut gaps = Vec::new();
+    for h in CONVERGENCE_SAMPLE_TIMES {
         let mut sp = spec0.clone();
-        sp.form = AfcForm::Ltv;
-        let tr = simulate_spec(s, &sp, &s.simulation)?;
-        if tr.stop.is_some() {
-            return Err("the LTV run stopped".into());
-        }
-        let (ua, ub) = (column(ae, "u"), column(&tr.trace, "u"));
-        let umax = ua.iter().fold(0.0, |m: f64, v| m.max(v.abs()));
-        let du: Vec<f64> = ua.iter().zip(&ub).map(|(a, b)| (a - b).abs()).collect();
-        let worst = du.iter().fold(0.0, |m: f64, v| m.max(*v));
-        let (ta, tb) = (column(ae, "theta_c"), column(&tr.trace, "theta_c"));
-        let th_gap = ta
+        sp.sample_time = h;
+        sp.command_lead = h / 2.0;
+        let tr = simulate_spec(s, &sp, &resampled(s, h, horizon))?;
+        let (tc, ts_) = (column(&tr.trace, "theta_c"), column(&tr.trace, "theta_s"));
+        let gap = ct
             .iter()
-            .zip(&tb)
-            .map(|(a, b)| (a - b).abs())
+            .zip(&cth)
+            .filter_map(|(t, th)| {
+                let k = (t / h).round() as usize;
+                (k < tc.len()).then(|| (tc[k] - th[0]).hypot(ts_[k] - th[1]))
+            })
             .fold(0.0, f64::max);
-        // max |Δu| per 0.1 s (bins where the two agree exactly are left out of the log plot).
-        let mut env_t = Vec::new();
-        let mut env_y = Vec::new();
-        for (chunk_t, chunk) in ae.t().chunks(100).zip(du.chunks(100)) {
-            env_t.push(chunk_t[0]);
-            env_y.push(chunk.iter().fold(0.0, |m: f64, v| m.max(*v)));
-        }
-        ltv_plot = vec![series("max |u_adaptive − u_LTV| per 0.1 s", env_t, env_y)];
-        Ok(Measurement {
-            observation: Observation::Each(vec![
-                Observation::Relative {
-                    value: worst,
-                    target: umax,
-                },
-                Observation::Fact(ua.len() == ub.len()),
-            ]),
-            ours: format!(
-                "the two forms run as separate closed loops on Fig. 11 ({} samples each): max \
-                 |u_adaptive − u_LTV| = {worst:.1e} ({:.1e} of max |u|); max |θ_c − (Rᵀx_c)_1| \
-                 = {th_gap:.1e}",
-                ua.len(),
-                worst / umax
-            ),
-        })
-    })();
+        plots.conv.push((h, tr.trace.t().to_vec(), tc));
+        gaps.push((h, gap));
+    }
+    plots
+        .conv
+        .push((0.0, ct.clone(), cth.iter().map(|v| v[0]).collect()));
+    let (text, ratios) = crate::refinement(&gaps);
+    Ok(Measurement {
+        ours: format!("max over [0, {horizon}] s of ‖θ_sampled − θ_continuous‖: {text}"),
+        observation: Observation::Values(ratios),
+    })
+}
 
+/// Theorem 1: the LTV form, run as its own closed loop, gives the same command.
+fn ltv_claim(
+    res: &ScenarioResult,
+    spec0: &AfcSpec,
+    plots: &mut TheoryPlots,
+) -> Measured<Measurement> {
+    let s = &res.scenario;
+    let ae = completed(res, "augmented_error")?;
+    let mut sp = spec0.clone();
+    sp.form = AfcForm::Ltv;
+    let tr = simulate_spec(s, &sp, &s.simulation)?;
+    if tr.stop.is_some() {
+        return Err("the LTV run stopped".into());
+    }
+    let (ua, ub) = (column(ae, "u"), column(&tr.trace, "u"));
+    let umax = ua.iter().fold(0.0, |m: f64, v| m.max(v.abs()));
+    let du: Vec<f64> = ua.iter().zip(&ub).map(|(a, b)| (a - b).abs()).collect();
+    let worst = du.iter().fold(0.0, |m: f64, v| m.max(*v));
+    let (ta, tb) = (column(ae, "theta_c"), column(&tr.trace, "theta_c"));
+    let th_gap = ta
+        .iter()
+        .zip(&tb)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    // max |Δu| per 0.1 s (bins where the two agree exactly are left out of the log plot).
+    let mut env_t = Vec::new();
+    let mut env_y = Vec::new();
+    for (chunk_t, chunk) in ae.t().chunks(100).zip(du.chunks(100)) {
+        env_t.push(chunk_t[0]);
+        env_y.push(chunk.iter().fold(0.0, |m: f64, v| m.max(*v)));
+    }
+    plots.ltv = vec![series("max |u_adaptive − u_LTV| per 0.1 s", env_t, env_y)];
+    Ok(Measurement {
+        observation: Observation::Each(vec![
+            Observation::Relative {
+                value: worst,
+                target: umax,
+            },
+            Observation::Fact(ua.len() == ub.len()),
+        ]),
+        ours: format!(
+            "the two forms run as separate closed loops on Fig. 11 ({} samples each): max \
+             |u_adaptive − u_LTV| = {worst:.1e} ({:.1e} of max |u|); max |θ_c − (Rᵀx_c)_1| \
+             = {th_gap:.1e}",
+            ua.len(),
+            worst / umax
+        ),
+    })
+}
+
+/// Figure: one panel per theory claim that drew something.
+fn theory_figure(out: &mut Part<'_>, plots: TheoryPlots) {
+    let TheoryPlots {
+        lemma: lemma_plot,
+        conv: conv_plot,
+        ltv: ltv_plot,
+    } = plots;
     let mut panels = Vec::new();
     if !lemma_plot.is_empty() {
         panels.push(panel(
@@ -1188,7 +1270,6 @@ fn theory_claims(out: &mut Part<'_>, res: &ScenarioResult) -> [Measured<Measurem
             3,
         );
     }
-    [lemma, conv, ltv]
 }
 
 /// Fig. 12: the robustness to P̂ = σ/(s + σ) · P, and the sweep of σ that finds where

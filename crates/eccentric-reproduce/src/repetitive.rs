@@ -13,8 +13,8 @@ use super::{
 };
 use crate::claim::{ClaimSpec, Criterion, Measurement, Observation, percent};
 use eccentric::repetitive::{InnerLoop, IntervalModel, RepetitiveConfig};
-use eccentric_design::repetitive::k1::{ControlPenalty, design_k1};
-use eccentric_design::repetitive::k2::{sensitivity, weighted_sensitivity};
+use eccentric_design::repetitive::k1::{ControlPenalty, K1Design, design_k1};
+use eccentric_design::repetitive::k2::{K2Design, Weight, sensitivity, weighted_sensitivity};
 use eccentric_design::repetitive::loop_poles::loop_radius;
 use eccentric_sim::controller::{Controller, Sample, Trigger};
 use eccentric_sim::disturbance::{Disturbance, HarmonicSeries};
@@ -692,260 +692,342 @@ fn design_specs() -> [ClaimSpec; 3] {
 /// Sections 3.2.1–3.2.2: the K1 and K2 designs of the scenarios.
 fn design_claims(ctx: &mut Ctx<'_>) {
     let [k1_spec, k2_spec, lowpass_spec] = design_specs();
-    let result = (|| -> Result<_, String> {
-        let (res, _) = find_run(ctx.results, FIG2, "nonlinear")?;
-        let spec = res
-            .scenario
-            .controller("nonlinear")
-            .ok_or("no controller `nonlinear`")?;
-        let ControllerKind::Repetitive { design, .. } = &spec.kind else {
-            return Err("`nonlinear` is not repetitive".into());
-        };
-        let k1 = design.k1.clone().ok_or("K1 was given, not designed")?;
-        // The ripple-free conditions in the simulator: the exact-interval loop, from a
-        // flying start at 10 rad/s, stepped to 20 rad/s, no disturbance.
-        let exact = with_exact_interval(spec)?;
-        let plant = first_order(&res.scenario)?;
-        let mut p = plant.clone();
-        p.input_disturbance = Disturbance::None;
-        p.initial_velocity = 10.0;
-        let mut sim = res.scenario.simulation;
-        sim.duration = 1.5;
-        sim.integrator = eccentric_sim::ode::Integrator::Rk4 { substeps: 40 };
-        let mut c = exact.kind.build();
-        let r = simulate(
-            &p,
-            &Reference::Constant { value: 20.0 },
-            Default::default(),
-            c.as_mut(),
-            &sim,
-        );
-        if let Some(s) = r.stop {
-            return Err(s.reason.to_string());
-        }
-        let e = r.trace.column("error").ok_or("no error column")?;
-        let ut = r.trace.column("u_tilde").ok_or("no u_tilde column")?;
-        let q = k1.k1_bar.len() - 1;
-        let err_after = max_abs(e, q + 2..e.len());
-        let ut_moves = ut[q + 1..]
-            .iter()
-            .fold(0.0f64, |m, x| m.max((x - 20.0).abs()));
-        let e_matches = e[..q + 2]
-            .iter()
-            .zip(&k1.error)
-            .fold(0.0f64, |m, (a, b)| m.max((a - 10.0 * b).abs()));
-        Ok((k1, err_after, ut_moves, e_matches, q))
-    })();
-    let measured = result.map(|(k1, err_after, ut_moves, e_matches, q)| {
-        let printed = design_k1(q, 1.0, ControlPenalty::Printed).ok();
-        ctx.notes.push(format!(
-            "Eq. (14) prints Δũ = 1 − λ + (1 − λ)²K̄1 = (1 − λ)K1; on the linearised plant \
-             ũ = K1 r, so for a step Δũ = (1 − λ)ũ = K1 = 1 + (1 − λ)K̄1. We read J1 (15) as \
-             penalising the step-response error samples e_i and the command increments \
-             Δũ_i = coefficients of K1 (`k1_penalty = \"step_increments\"`, used \
-             throughout). The printed form penalises the differences of those increments: \
-             for ρ = 1, q = 11 it gives K̄1 = [{}] (J1 = {:.4}) instead. With ρ = 1 the \
-             derived design's first command step is K1(0) = 1 + k̄0 = {:.4} of the reference \
-             step.",
-            printed
-                .as_ref()
-                .map(|p| p
-                    .k1_bar
-                    .iter()
-                    .map(|k| format!("{k:.4}"))
-                    .collect::<Vec<_>>()
-                    .join(", "))
-                .unwrap_or_default(),
-            printed.as_ref().map_or(f64::NAN, |p| p.cost),
-            k1.k1[0]
-        ));
-        Measurement {
-            observation: Observation::Each(vec![
-                Observation::Value(err_after),
-                Observation::Value(ut_moves),
-            ]),
-            ours: format!(
-                "K̄1 = [{}], J1 = {:.4}; K1(1) = {:.1e} − 1 … = 1; simulated step 10 → 20 rad/s \
-                 (exact-interval loop, no disturbance): error samples = 10·(1 − λK̄1) to \
-                 {:.1e}, |e| after q + 2 = {} samples ≤ {:.1e} rad/s, ũ constant after q + 1 \
-                 samples to {:.1e} rad/s",
-                k1.k1_bar
-                    .iter()
-                    .map(|k| format!("{k:.4}"))
-                    .collect::<Vec<_>>()
-                    .join(", "),
-                k1.cost,
-                k1.k1.iter().sum::<f64>() - 1.0,
-                e_matches,
-                q + 2,
-                err_after,
-                ut_moves
-            ),
-        }
+    let measured = k1_step(ctx.results).map(|step| {
+        ctx.notes.push(k1_printed_note(&step.k1));
+        k1_measurement(&step)
     });
     ctx.claims.push(k1_spec.judge(measured));
-
-    // K2 with W̃ = 1.
-    let measured = find_run(ctx.results, FIG2, "nonlinear")
-        .and_then(|(res, _)| {
-            let c = res
-                .scenario
-                .controller("nonlinear")
-                .ok_or("no controller")?;
-            match &c.kind {
-                ControllerKind::Repetitive { design, config, .. } => Ok((
-                    design.k2.clone().ok_or("K2 was given, not designed")?,
-                    config.params().k2.clone(),
-                )),
-                _ => Err("not repetitive".to_string()),
-            }
-        })
-        .and_then(|(d, used)| {
-            let largest = d.k2.iter().fold(0.0f64, |m, c| m.max(c.abs()));
-            observed(
-                vec![
-                    Observation::Value((d.value_fine - 1.0).abs()),
-                    Observation::Value(largest),
-                ],
-                format!(
-                    "SOCP (Clarabel, FIR order {}, {} iterations): value {:.9} on the grid, \
-                     {:.9} on a grid 8× finer; largest |c_k| = {largest:.1e} (the compensator \
-                     uses K2 = {})",
-                    d.k2.len() - 1,
-                    d.iterations,
-                    d.value,
-                    d.value_fine,
-                    if used.is_empty() {
-                        "0".to_string()
-                    } else {
-                        format!("{used:?}")
-                    }
-                ),
-            )
-        });
-    ctx.claims.push(k2_spec.judge(measured));
-
-    // K2 with a low-pass W̃ (rep-fig5, `nonlinear_k2`), and its sensitivity.
-    match find_run(ctx.results, FIG5, "nonlinear_k2").and_then(|(res, _)| {
-        let c = res
-            .scenario
-            .controller("nonlinear_k2")
-            .ok_or("no controller")?;
-        match &c.kind {
-            ControllerKind::Repetitive { design, config, .. } => Ok((
-                design.k2.clone().ok_or("K2 was given, not designed")?,
-                design.weight.clone().ok_or("no weight")?,
-                config.params().k2.clone(),
-                config.period_samples(),
-            )),
-            _ => Err("not repetitive".to_string()),
-        }
-    }) {
+    ctx.claims.push(k2_spec.judge(k2_unit_weight(ctx.results)));
+    match lowpass_design(ctx.results) {
         Err(why) => ctx.claims.push(lowpass_spec.judge(Err(why))),
-        Ok((d, w, k2, l)) => {
-            let w0 = w.at(0.0).norm();
-            let lambda0 = w.num[0] / w.den[0];
-            let phis: Vec<f64> = (0..=2000)
-                .map(|k| std::f64::consts::PI * k as f64 / 2000.0)
-                .collect();
-            let s0: Vec<f64> = phis.iter().map(|&p| sensitivity(&[], l, p)).collect();
-            let s1: Vec<f64> = phis.iter().map(|&p| sensitivity(&k2, l, p)).collect();
-            let peak0 = s0.iter().fold(0.0f64, |m, v| m.max(*v));
-            let peak1 = s1.iter().fold(0.0f64, |m, v| m.max(*v));
-            // Between the first harmonics (orders 0.5, 1.5, 2.5): the attenuation.
-            let mid = |order: f64| {
-                let p = TAU * order / l as f64;
-                (sensitivity(&[], l, p), sensitivity(&k2, l, p))
-            };
-            let (a05, b05) = mid(0.5);
-            let (a15, b15) = mid(1.5);
-            let measured = observed(
-                vec![
-                    Observation::Relative {
-                        value: d.value_fine,
-                        target: d.baseline,
-                    },
-                    Observation::Value((d.value_fine - lambda0).abs()),
-                ],
-                format!(
-                    "weight pole a = {:.2} (W̃(1) = {w0:.3}, W̃(0) = {lambda0:.3}); K2 = [{}]; \
-                     J2 = {:.5} (K2 = 0: {:.5}); |S| between harmonics 0 and 1 (order 0.5): \
-                     {:.3} vs {:.3} with K2 = 0, at order 1.5: {:.3} vs {:.3}; peak |S| {:.2} vs \
-                     {:.2} (the price, at high orders)",
-                    w.den.get(1).map_or(0.0, |x| -x),
-                    k2.iter()
-                        .map(|c| format!("{c:.5}"))
-                        .collect::<Vec<_>>()
-                        .join(", "),
-                    d.value_fine,
-                    d.baseline,
-                    b05,
-                    a05,
-                    b15,
-                    a15,
-                    peak1,
-                    peak0
-                ),
-            );
-            ctx.claims.push(lowpass_spec.judge(measured));
-            let orders: Vec<f64> = phis.iter().map(|p| p * l as f64 / TAU).collect();
-            let weighted: Vec<f64> = phis
-                .iter()
-                .map(|&p| weighted_sensitivity(&w, &k2, p))
-                .collect();
-            let weighted0: Vec<f64> = phis
-                .iter()
-                .map(|&p| weighted_sensitivity(&w, &[], p))
-                .collect();
-            let panels = [
-                PanelPlot {
-                    title: "Sensitivity |S| = |(1 − λ^L)(1 − λK2)|".into(),
-                    x_label: "frequency [harmonic order of the revolution]".into(),
-                    y_label: "|S| [-]".into(),
-                    series: vec![
-                        Series {
-                            label: "K2 = 0 (W̃ = 1, the paper)".into(),
-                            x: orders.clone(),
-                            y: s0,
-                        },
-                        Series {
-                            label: "K2 from the low-pass W̃".into(),
-                            x: orders.clone(),
-                            y: s1,
-                        },
-                    ],
-                    log_x: false,
-                    log_y: true,
-                },
-                PanelPlot {
-                    title: "Weighted sensitivity |W̃(1 − λK2)|, eq. (19)".into(),
-                    x_label: "frequency [harmonic order of the revolution]".into(),
-                    y_label: "magnitude [-]".into(),
-                    series: vec![
-                        Series {
-                            label: "K2 = 0: |W̃| itself".into(),
-                            x: orders.clone(),
-                            y: weighted0,
-                        },
-                        Series {
-                            label: "designed K2 (J2 = its maximum)".into(),
-                            x: orders,
-                            y: weighted,
-                        },
-                    ],
-                    log_x: false,
-                    log_y: false,
-                },
-            ];
-            ctx.figure(
-                "rep-k2-sensitivity.png",
-                "Repetitive control: the K2 designs of eq. (19)",
-                "K2 designs: the sensitivity |S| over the frequency (in harmonic orders of the revolution, 0 … L/2 = 18) is zero at every harmonic for both; the low-pass W̃ lowers it between the low harmonics and raises it at high orders",
-                &panels,
-                2,
-            );
+        Ok(d) => {
+            let curves = Sensitivities::of(&d);
+            ctx.claims
+                .push(lowpass_spec.judge(lowpass_measurement(&d, &curves)));
+            lowpass_figure(ctx, &d, curves);
         }
     }
+}
+
+/// The designed K1 and what the simulated step of the exact-interval loop shows of it.
+struct K1Step {
+    /// The K1 design of `rep-fig2`'s nonlinear compensator.
+    k1: K1Design,
+    /// The degree q of K̄1.
+    q: usize,
+    /// Largest |e| from sample q + 2 on (rad/s).
+    err_after: f64,
+    /// Largest |ũ − 20| from sample q + 1 on (rad/s).
+    ut_moves: f64,
+    /// Largest difference of the first q + 2 error samples from 10·(1 − λK̄1) (rad/s).
+    e_matches: f64,
+}
+
+/// The ripple-free conditions in the simulator: the exact-interval loop, from a flying
+/// start at 10 rad/s, stepped to 20 rad/s, no disturbance.
+fn k1_step(results: &Results) -> Result<K1Step, String> {
+    let (res, _) = find_run(results, FIG2, "nonlinear")?;
+    let spec = res
+        .scenario
+        .controller("nonlinear")
+        .ok_or("no controller `nonlinear`")?;
+    let ControllerKind::Repetitive { design, .. } = &spec.kind else {
+        return Err("`nonlinear` is not repetitive".into());
+    };
+    let k1 = design.k1.clone().ok_or("K1 was given, not designed")?;
+    let exact = with_exact_interval(spec)?;
+    let plant = first_order(&res.scenario)?;
+    let mut p = plant.clone();
+    p.input_disturbance = Disturbance::None;
+    p.initial_velocity = 10.0;
+    let mut sim = res.scenario.simulation;
+    sim.duration = 1.5;
+    sim.integrator = eccentric_sim::ode::Integrator::Rk4 { substeps: 40 };
+    let mut c = exact.kind.build();
+    let r = simulate(
+        &p,
+        &Reference::Constant { value: 20.0 },
+        Default::default(),
+        c.as_mut(),
+        &sim,
+    );
+    if let Some(s) = r.stop {
+        return Err(s.reason.to_string());
+    }
+    let e = r.trace.column("error").ok_or("no error column")?;
+    let ut = r.trace.column("u_tilde").ok_or("no u_tilde column")?;
+    let q = k1.k1_bar.len() - 1;
+    let err_after = max_abs(e, q + 2..e.len());
+    let ut_moves = ut[q + 1..]
+        .iter()
+        .fold(0.0f64, |m, x| m.max((x - 20.0).abs()));
+    let e_matches = e[..q + 2]
+        .iter()
+        .zip(&k1.error)
+        .fold(0.0f64, |m, (a, b)| m.max((a - 10.0 * b).abs()));
+    Ok(K1Step {
+        k1,
+        q,
+        err_after,
+        ut_moves,
+        e_matches,
+    })
+}
+
+/// Coefficients to four decimals, comma-separated.
+fn coefficients(k: &[f64]) -> String {
+    k.iter()
+        .map(|k| format!("{k:.4}"))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// The note on how eq. (14) is read: what the printed form would have designed instead.
+fn k1_printed_note(k1: &K1Design) -> String {
+    let q = k1.k1_bar.len() - 1;
+    let printed = design_k1(q, 1.0, ControlPenalty::Printed).ok();
+    format!(
+        "Eq. (14) prints Δũ = 1 − λ + (1 − λ)²K̄1 = (1 − λ)K1; on the linearised plant \
+         ũ = K1 r, so for a step Δũ = (1 − λ)ũ = K1 = 1 + (1 − λ)K̄1. We read J1 (15) as \
+         penalising the step-response error samples e_i and the command increments \
+         Δũ_i = coefficients of K1 (`k1_penalty = \"step_increments\"`, used \
+         throughout). The printed form penalises the differences of those increments: \
+         for ρ = 1, q = 11 it gives K̄1 = [{}] (J1 = {:.4}) instead. With ρ = 1 the \
+         derived design's first command step is K1(0) = 1 + k̄0 = {:.4} of the reference \
+         step.",
+        printed
+            .as_ref()
+            .map(|p| coefficients(&p.k1_bar))
+            .unwrap_or_default(),
+        printed.as_ref().map_or(f64::NAN, |p| p.cost),
+        k1.k1[0]
+    )
+}
+
+/// The K1 claim's measurement: the error and ũ settled after q + 2 and q + 1 samples.
+fn k1_measurement(step: &K1Step) -> Measurement {
+    let K1Step {
+        k1,
+        q,
+        err_after,
+        ut_moves,
+        e_matches,
+    } = step;
+    Measurement {
+        observation: Observation::Each(vec![
+            Observation::Value(*err_after),
+            Observation::Value(*ut_moves),
+        ]),
+        ours: format!(
+            "K̄1 = [{}], J1 = {:.4}; K1(1) = {:.1e} − 1 … = 1; simulated step 10 → 20 rad/s \
+             (exact-interval loop, no disturbance): error samples = 10·(1 − λK̄1) to \
+             {:.1e}, |e| after q + 2 = {} samples ≤ {:.1e} rad/s, ũ constant after q + 1 \
+             samples to {:.1e} rad/s",
+            coefficients(&k1.k1_bar),
+            k1.cost,
+            k1.k1.iter().sum::<f64>() - 1.0,
+            e_matches,
+            q + 2,
+            err_after,
+            ut_moves
+        ),
+    }
+}
+
+/// K2 with W̃ = 1: the SOCP's optimum is 1 and every coefficient is zero.
+fn k2_unit_weight(results: &Results) -> Measured<Measurement> {
+    let (res, _) = find_run(results, FIG2, "nonlinear")?;
+    let c = res
+        .scenario
+        .controller("nonlinear")
+        .ok_or("no controller")?;
+    let ControllerKind::Repetitive { design, config, .. } = &c.kind else {
+        return Err("not repetitive".to_string());
+    };
+    let d = design.k2.clone().ok_or("K2 was given, not designed")?;
+    let used = config.params().k2.clone();
+    let largest = d.k2.iter().fold(0.0f64, |m, c| m.max(c.abs()));
+    observed(
+        vec![
+            Observation::Value((d.value_fine - 1.0).abs()),
+            Observation::Value(largest),
+        ],
+        format!(
+            "SOCP (Clarabel, FIR order {}, {} iterations): value {:.9} on the grid, \
+             {:.9} on a grid 8× finer; largest |c_k| = {largest:.1e} (the compensator \
+             uses K2 = {})",
+            d.k2.len() - 1,
+            d.iterations,
+            d.value,
+            d.value_fine,
+            if used.is_empty() {
+                "0".to_string()
+            } else {
+                format!("{used:?}")
+            }
+        ),
+    )
+}
+
+/// The K2 designed with the low-pass W̃ (`rep-fig5`, `nonlinear_k2`).
+struct LowPass {
+    /// The SOCP design.
+    d: K2Design,
+    /// The weight W̃.
+    w: Weight,
+    /// The coefficients the compensator uses.
+    k2: Vec<f64>,
+    /// The samples per revolution L.
+    l: usize,
+}
+
+/// The low-pass K2 design of `rep-fig5`, or why it cannot be read.
+fn lowpass_design(results: &Results) -> Result<LowPass, String> {
+    let (res, _) = find_run(results, FIG5, "nonlinear_k2")?;
+    let c = res
+        .scenario
+        .controller("nonlinear_k2")
+        .ok_or("no controller")?;
+    let ControllerKind::Repetitive { design, config, .. } = &c.kind else {
+        return Err("not repetitive".to_string());
+    };
+    Ok(LowPass {
+        d: design.k2.clone().ok_or("K2 was given, not designed")?,
+        w: design.weight.clone().ok_or("no weight")?,
+        k2: config.params().k2.clone(),
+        l: config.period_samples(),
+    })
+}
+
+/// |S| over the frequency for K2 = 0 and the low-pass K2: shared by the claim and the
+/// figure.
+struct Sensitivities {
+    /// The frequencies φ, 0 … π.
+    phis: Vec<f64>,
+    /// |S| with K2 = 0.
+    s0: Vec<f64>,
+    /// |S| with the low-pass K2.
+    s1: Vec<f64>,
+}
+
+impl Sensitivities {
+    /// Both sensitivities on 2001 frequencies from 0 to π.
+    fn of(lp: &LowPass) -> Self {
+        let phis: Vec<f64> = (0..=2000)
+            .map(|k| std::f64::consts::PI * k as f64 / 2000.0)
+            .collect();
+        let s0 = phis.iter().map(|&p| sensitivity(&[], lp.l, p)).collect();
+        let s1 = phis.iter().map(|&p| sensitivity(&lp.k2, lp.l, p)).collect();
+        Sensitivities { phis, s0, s1 }
+    }
+}
+
+/// The low-pass claim: J2 below K2 = 0's and at the analytic optimum, with |S| between the
+/// first harmonics and at its peak.
+fn lowpass_measurement(lp: &LowPass, curves: &Sensitivities) -> Measured<Measurement> {
+    let LowPass { d, w, k2, l } = lp;
+    let l = *l;
+    let w0 = w.at(0.0).norm();
+    let lambda0 = w.num[0] / w.den[0];
+    let peak0 = curves.s0.iter().fold(0.0f64, |m, v| m.max(*v));
+    let peak1 = curves.s1.iter().fold(0.0f64, |m, v| m.max(*v));
+    // Between the first harmonics (orders 0.5, 1.5, 2.5): the attenuation.
+    let mid = |order: f64| {
+        let p = TAU * order / l as f64;
+        (sensitivity(&[], l, p), sensitivity(k2, l, p))
+    };
+    let (a05, b05) = mid(0.5);
+    let (a15, b15) = mid(1.5);
+    observed(
+        vec![
+            Observation::Relative {
+                value: d.value_fine,
+                target: d.baseline,
+            },
+            Observation::Value((d.value_fine - lambda0).abs()),
+        ],
+        format!(
+            "weight pole a = {:.2} (W̃(1) = {w0:.3}, W̃(0) = {lambda0:.3}); K2 = [{}]; \
+             J2 = {:.5} (K2 = 0: {:.5}); |S| between harmonics 0 and 1 (order 0.5): \
+             {:.3} vs {:.3} with K2 = 0, at order 1.5: {:.3} vs {:.3}; peak |S| {:.2} vs \
+             {:.2} (the price, at high orders)",
+            w.den.get(1).map_or(0.0, |x| -x),
+            k2.iter()
+                .map(|c| format!("{c:.5}"))
+                .collect::<Vec<_>>()
+                .join(", "),
+            d.value_fine,
+            d.baseline,
+            b05,
+            a05,
+            b15,
+            a15,
+            peak1,
+            peak0
+        ),
+    )
+}
+
+/// Figure: |S| and the weighted sensitivity of eq. (19), K2 = 0 against the low-pass K2.
+fn lowpass_figure(ctx: &mut Ctx<'_>, lp: &LowPass, curves: Sensitivities) {
+    let Sensitivities { phis, s0, s1 } = curves;
+    let l = lp.l;
+    let orders: Vec<f64> = phis.iter().map(|p| p * l as f64 / TAU).collect();
+    let weighted: Vec<f64> = phis
+        .iter()
+        .map(|&p| weighted_sensitivity(&lp.w, &lp.k2, p))
+        .collect();
+    let weighted0: Vec<f64> = phis
+        .iter()
+        .map(|&p| weighted_sensitivity(&lp.w, &[], p))
+        .collect();
+    let panels = [
+        PanelPlot {
+            title: "Sensitivity |S| = |(1 − λ^L)(1 − λK2)|".into(),
+            x_label: "frequency [harmonic order of the revolution]".into(),
+            y_label: "|S| [-]".into(),
+            series: vec![
+                Series {
+                    label: "K2 = 0 (W̃ = 1, the paper)".into(),
+                    x: orders.clone(),
+                    y: s0,
+                },
+                Series {
+                    label: "K2 from the low-pass W̃".into(),
+                    x: orders.clone(),
+                    y: s1,
+                },
+            ],
+            log_x: false,
+            log_y: true,
+        },
+        PanelPlot {
+            title: "Weighted sensitivity |W̃(1 − λK2)|, eq. (19)".into(),
+            x_label: "frequency [harmonic order of the revolution]".into(),
+            y_label: "magnitude [-]".into(),
+            series: vec![
+                Series {
+                    label: "K2 = 0: |W̃| itself".into(),
+                    x: orders.clone(),
+                    y: weighted0,
+                },
+                Series {
+                    label: "designed K2 (J2 = its maximum)".into(),
+                    x: orders,
+                    y: weighted,
+                },
+            ],
+            log_x: false,
+            log_y: false,
+        },
+    ];
+    ctx.figure(
+        "rep-k2-sensitivity.png",
+        "Repetitive control: the K2 designs of eq. (19)",
+        "K2 designs: the sensitivity |S| over the frequency (in harmonic orders of the revolution, 0 … L/2 = 18) is zero at every harmonic for both; the low-pass W̃ lowers it between the low harmonics and raises it at high orders",
+        &panels,
+        2,
+    );
 }
 
 /// One speed level of the Fig. 2 run.
@@ -1915,46 +1997,121 @@ fn fig5_specs(w: Option<f64>) -> [ClaimSpec; 4] {
 /// Fig. 5: 2 rad/s. What the figure assumed, and the largest fraction of (21) survived
 /// under the simulator's stall rule: `docs/errata.md#rep-7`.
 fn fig5_claims(ctx: &mut Ctx<'_>) {
-    let result = (|| -> Result<_, String> {
-        let (res, nl) = find_run(ctx.results, FIG5, "nonlinear")?;
-        let s = &res.scenario;
-        let plant = first_order(s)?;
-        let spec = s.controller("nonlinear").ok_or("no `nonlinear`")?.clone();
-        let Disturbance::SwitchedPosition { start, series } = &plant.input_disturbance else {
-            return Err("the disturbance is not switched in at a time".into());
-        };
-        Ok((res, nl, plant, spec, *start, series.clone()))
-    })();
-    let (res, nl, plant, spec, t_on, series) = match result {
+    let fig = match fig5_run(ctx.results) {
         Ok(v) => v,
         Err(why) => {
             unmeasured_all(ctx, fig5_specs(None), &why);
             return;
         }
     };
+    let [tracks_spec, full_spec, assumed_spec, k2_spec] = fig5_specs(Some(fig.w));
+    let clean = fig.scaled(0.0);
+    ctx.claims
+        .push(tracks_spec.judge(fig5_tracking(&fig, &clean)));
+    ctx.claims.push(full_spec.judge(fig5_full(&fig)));
+    let survived = fig5_survived(&fig);
+    ctx.claims
+        .push(assumed_spec.judge(fig5_assumed(&fig, &clean, &survived)));
+    let (measured, k2_trace) = fig5_low_pass(ctx.results, fig.t_on, fig.w);
+    ctx.claims.push(k2_spec.judge(measured));
+    fig5_figure(ctx, &fig, [&clean, &survived.at_lo], survived.lo, k2_trace);
+}
+
+/// The Fig. 5 run of the nonlinear design (K2 = 0) and what is re-run from it.
+struct Fig5Run<'r> {
+    /// The scenario's result: its reference, sensor and settings.
+    res: &'r ScenarioResult,
+    /// The nonlinear design's run, with the full disturbance.
+    nl: &'r Run,
+    /// The plant.
+    plant: &'r FirstOrderRotor,
+    /// The nonlinear compensator.
+    spec: ControllerSpec,
+    /// When the disturbance is switched in (s).
+    t_on: f64,
+    /// The disturbance's harmonics.
+    series: HarmonicSeries,
+    /// The speed (rad/s).
+    w: f64,
+}
+
+impl Fig5Run<'_> {
+    /// The plant with the disturbance scaled by `scale` (switched in at the same time).
+    fn plant_scaled(&self, scale: f64) -> FirstOrderRotor {
+        let mut p = self.plant.clone();
+        p.input_disturbance = switched_at(&self.plant.input_disturbance, self.t_on, scale);
+        p
+    }
+
+    /// The scenario's run again with the disturbance scaled by `scale`.
+    fn scaled(&self, scale: f64) -> Simulated {
+        let s = &self.res.scenario;
+        let p = self.plant_scaled(scale);
+        let mut c = self.spec.kind.build();
+        simulate(&p, &s.reference, s.sensor, c.as_mut(), &s.simulation)
+    }
+
+    /// The run with no stall timeout, reduced to what the two rules read of it: whether
+    /// the rotor tracks again by the end, and whether it reversed.
+    fn no_timeout(&self, scale: f64) -> (bool, bool) {
+        let s = &self.res.scenario;
+        let p = self.plant_scaled(scale);
+        let mut spec = self.spec.clone();
+        if let ControllerKind::Repetitive { stall_timeout, .. } = &mut spec.kind {
+            *stall_timeout = f64::INFINITY;
+        }
+        let mut c = spec.kind.build();
+        let r = simulate(&p, &s.reference, s.sensor, c.as_mut(), &s.simulation);
+        let tracks_again = r.stop.is_none()
+            && r.trace
+                .column("error")
+                .and_then(|e| e.last())
+                .is_some_and(|e| e.abs() < REJECTED * self.w);
+        let reversed = r
+            .stop
+            .is_some_and(|st| matches!(st.reason, StopReason::Reversed { .. }));
+        (tracks_again, reversed)
+    }
+
+    /// The trough of the disturbance, as a command (N m).
+    fn trough(&self) -> f64 {
+        self.plant.disturbance_gain / self.plant.input_gain * min_value(&self.series)
+    }
+}
+
+/// The Fig. 5 scenario's nonlinear run, plant, compensator and switch-in; why not.
+fn fig5_run(results: &Results) -> Result<Fig5Run<'_>, String> {
+    let (res, nl) = find_run(results, FIG5, "nonlinear")?;
     let s = &res.scenario;
+    let plant = first_order(s)?;
+    let spec = s.controller("nonlinear").ok_or("no `nonlinear`")?.clone();
+    let Disturbance::SwitchedPosition { start, series } = &plant.input_disturbance else {
+        return Err("the disturbance is not switched in at a time".into());
+    };
     let w = levels(&s.reference, s.simulation.duration)
         .first()
         .map_or(f64::NAN, |l| l.2);
-    let [tracks_spec, full_spec, assumed_spec, k2_spec] = fig5_specs(Some(w));
-    let holding = plant.holding_command(w);
-    let trough = plant.disturbance_gain / plant.input_gain * min_value(&series);
-    let run_scaled = |scale: f64| -> Simulated {
-        let mut p = plant.clone();
-        p.input_disturbance = switched_at(&plant.input_disturbance, t_on, scale);
-        let mut c = spec.kind.build();
-        simulate(&p, &s.reference, s.sensor, c.as_mut(), &s.simulation)
-    };
-    // Tracking before the disturbance.
-    let tr = &nl.result.trace;
+    Ok(Fig5Run {
+        res,
+        nl,
+        plant,
+        spec,
+        t_on: *start,
+        series: series.clone(),
+        w,
+    })
+}
+
+/// Tracking before the disturbance, and the same run without any.
+fn fig5_tracking(fig: &Fig5Run<'_>, clean: &Simulated) -> Measured<Measurement> {
+    let tr = &fig.nl.result.trace;
     let t = tr.t();
     let e = tr.column("error").unwrap_or(&[]);
     let before = revolutions(tr, 0.0)
         .into_iter()
-        .rfind(|r| t[r.end.min(t.len() - 1)] <= t_on);
-    let tracked = before.clone().map_or(f64::NAN, |r| max_abs(e, r));
-    let clean = run_scaled(0.0);
-    let measured = observed(
+        .rfind(|r| t[r.end.min(t.len() - 1)] <= fig.t_on);
+    let tracked = before.map_or(f64::NAN, |r| max_abs(e, r));
+    observed(
         vec![
             Observation::Value(tracked),
             Observation::Fact(clean.stop.is_none()),
@@ -1968,15 +2125,22 @@ fn fig5_claims(ctx: &mut Ctx<'_>) {
                 .as_ref()
                 .map_or("completes".to_string(), |s| s.reason.to_string())
         ),
-    );
-    ctx.claims.push(tracks_spec.judge(measured));
-    // The full disturbance: does the rotor survive the first revolution?
-    let survives = nl.result.stop.is_none();
+    )
+}
+
+/// The full disturbance: does the rotor survive the first revolution, and where it stalls.
+fn fig5_full(fig: &Fig5Run<'_>) -> Measured<Measurement> {
+    let nl = fig.nl;
+    let tr = &nl.result.trace;
+    let t = tr.t();
+    let w = fig.w;
+    let holding = fig.plant.holding_command(w);
+    let trough = fig.trough();
     let x_on = tr
         .column("position")
-        .and_then(|x| t.iter().position(|&tt| tt >= t_on).map(|i| x[i]));
-    let measured = observed(
-        vec![Observation::Fact(survives)],
+        .and_then(|x| t.iter().position(|&tt| tt >= fig.t_on).map(|i| x[i]));
+    observed(
+        vec![Observation::Fact(nl.result.stop.is_none())],
         format!(
             "D·ω = {holding} N m holds the speed, min v1 = {trough:.3} N m; with K2 = 0 nothing \
              but the inner loop reacts for a revolution, and its command tends to ũ ≈ {w} as ω \
@@ -1994,35 +2158,28 @@ fn fig5_claims(ctx: &mut Ctx<'_>) {
                 (None, _) => "the rotor survives".into(),
             }
         ),
-    );
-    ctx.claims.push(full_spec.judge(measured));
-    // What the paper must have assumed: the largest fraction of (21) that is survived.
-    // "Survived" depends on the rule that ends a run, so it is measured under three:
-    // the simulator's stall timeout (the verdict's rule), the rotor getting past the
-    // trough and tracking again by the end of the run with no timeout (the limit of the
-    // stall rule as its timeout grows), and a reversal alone ending the run (assumption A3
-    // read literally, under which a rotor that stops short of the next sample survives).
-    // The run with no timeout, reduced to what the two rules read of it: whether the
-    // rotor tracks again by the end, and whether it reversed.
-    let no_timeout = |scale: f64| -> (bool, bool) {
-        let mut p = plant.clone();
-        p.input_disturbance = switched_at(&plant.input_disturbance, t_on, scale);
-        let mut spec = spec.clone();
-        if let ControllerKind::Repetitive { stall_timeout, .. } = &mut spec.kind {
-            *stall_timeout = f64::INFINITY;
-        }
-        let mut c = spec.kind.build();
-        let r = simulate(&p, &s.reference, s.sensor, c.as_mut(), &s.simulation);
-        let tracks_again = r.stop.is_none()
-            && r.trace
-                .column("error")
-                .and_then(|e| e.last())
-                .is_some_and(|e| e.abs() < REJECTED * w);
-        let reversed = r
-            .stop
-            .is_some_and(|st| matches!(st.reason, StopReason::Reversed { .. }));
-        (tracks_again, reversed)
-    };
+    )
+}
+
+/// The largest fraction of (21) survived under each of the three rules that end a run.
+struct Survived {
+    /// By the simulator's stall timeout (the verdict's rule).
+    lo: f64,
+    /// With no timeout, the rotor past the trough and tracking again by the end.
+    lo_through: f64,
+    /// When only a reversal ends the run.
+    lo_reversal: f64,
+    /// The stall rule's last survived run: the one the figure shows.
+    at_lo: Arc<Simulated>,
+}
+
+/// What the paper must have assumed: the largest fraction of (21) that is survived.
+/// "Survived" depends on the rule that ends a run, so it is measured under three: the
+/// simulator's stall timeout (the verdict's rule), the rotor getting past the trough and
+/// tracking again by the end of the run with no timeout (the limit of the stall rule as
+/// its timeout grows), and a reversal alone ending the run (assumption A3 read literally,
+/// under which a rotor that stops short of the next sample survives).
+fn fig5_survived(fig: &Fig5Run<'_>) -> Survived {
     // The through and reversal rules bisect the same runs until their answers part (1,
     // 1/2, 3/4, … : most of their steps), and the stall rule's last survived run is the
     // one the figure shows: each run is made once.
@@ -2031,32 +2188,57 @@ fn fig5_claims(ctx: &mut Ctx<'_>) {
     type Rule<'a> = &'a (dyn Fn(f64) -> bool + Sync);
     let stall_rule = |x: f64| {
         with_timeout
-            .get(x, |x| Arc::new(run_scaled(x)))
+            .get(x, |x| Arc::new(fig.scaled(x)))
             .stop
             .is_none()
     };
-    let through_rule = |x: f64| without.get(x, no_timeout).0;
-    let reversal_rule = |x: f64| !without.get(x, no_timeout).1;
+    let through_rule = |x: f64| without.get(x, |x| fig.no_timeout(x)).0;
+    let reversal_rule = |x: f64| !without.get(x, |x| fig.no_timeout(x)).1;
     let rules: [Rule<'_>; 3] = [&stall_rule, &through_rule, &reversal_rule];
     let fractions: Vec<f64> = rules
         .par_iter()
         .map(|rule| largest_fraction(*rule))
         .collect();
-    let (lo, lo_through, lo_reversal) = (fractions[0], fractions[1], fractions[2]);
-    let stall_timeout = match &spec.kind {
+    let lo = fractions[0];
+    Survived {
+        lo,
+        lo_through: fractions[1],
+        lo_reversal: fractions[2],
+        at_lo: with_timeout.get(lo, |x| Arc::new(fig.scaled(x))),
+    }
+}
+
+/// The claim on what Fig. 5 assumed: the full (21) is not survived, a fraction is, and the
+/// undisturbed run completes.
+fn fig5_assumed(
+    fig: &Fig5Run<'_>,
+    clean: &Simulated,
+    survived: &Survived,
+) -> Measured<Measurement> {
+    let s = &fig.res.scenario;
+    let w = fig.w;
+    let holding = fig.plant.holding_command(w);
+    let trough = fig.trough();
+    let Survived {
+        lo,
+        lo_through,
+        lo_reversal,
+        at_lo,
+    } = survived;
+    let lo = *lo;
+    let stall_timeout = match &fig.spec.kind {
         ControllerKind::Repetitive { stall_timeout, .. } => *stall_timeout,
         _ => f64::NAN,
     };
-    let at_lo = with_timeout.get(lo, |x| Arc::new(run_scaled(x)));
     let rejected_lo = {
         let tr = &at_lo.trace;
         let e = tr.column("error").unwrap_or(&[]);
-        let revs = revolutions(tr, t_on);
+        let revs = revolutions(tr, fig.t_on);
         revs.last().map_or(f64::NAN, |r| max_abs(e, r.clone()))
     };
-    let measured = observed(
+    observed(
         vec![
-            Observation::Fact(!survives),
+            Observation::Fact(fig.nl.result.stop.is_some()),
             Observation::Fact(lo > 0.0 && lo < 1.0 && at_lo.stop.is_none()),
             Observation::Fact(clean.stop.is_none()),
         ],
@@ -2078,39 +2260,53 @@ fn fig5_claims(ctx: &mut Ctx<'_>) {
             100.0 * lo,
             sci(rejected_lo)
         ),
-    );
-    ctx.claims.push(assumed_spec.judge(measured));
-    // With the low-pass K2 (beyond the paper).
-    let k2run = find_run(ctx.results, FIG5, "nonlinear_k2");
-    let (measured, k2_summary) = match &k2run {
-        Ok((_, r)) => {
-            let tr = &r.result.trace;
-            let e = tr.column("error").unwrap_or(&[]);
-            let revs = revolutions(tr, t_on);
-            let per: Vec<f64> = revs.iter().map(|x| max_abs(e, x.clone())).collect();
-            let measured = observed(
-                vec![
-                    Observation::Fact(r.result.stop.is_none()),
-                    Observation::Relative {
-                        value: per.last().copied().unwrap_or(f64::NAN),
-                        target: w,
-                    },
-                ],
-                format!(
-                    "{}; max |e| per revolution after the switch-in: {}",
-                    r.result
-                        .stop
-                        .as_ref()
-                        .map_or("completes".to_string(), |s| s.reason.to_string()),
-                    per.iter().map(|x| sci(*x)).collect::<Vec<_>>().join(", ")
-                ),
-            );
-            (measured, Some(r.result.trace.clone()))
-        }
-        Err(why) => (Err(why.clone()), None),
+    )
+}
+
+/// With the low-pass K2 (beyond the paper): the claim, and the run's trace for the figure.
+fn fig5_low_pass(
+    results: &Results,
+    t_on: f64,
+    w: f64,
+) -> (Measured<Measurement>, Option<TimeResponse>) {
+    let r = match find_run(results, FIG5, "nonlinear_k2") {
+        Ok((_, r)) => r,
+        Err(why) => return (Err(why), None),
     };
-    ctx.claims.push(k2_spec.judge(measured));
-    // Figure: the four runs.
+    let tr = &r.result.trace;
+    let e = tr.column("error").unwrap_or(&[]);
+    let revs = revolutions(tr, t_on);
+    let per: Vec<f64> = revs.iter().map(|x| max_abs(e, x.clone())).collect();
+    let measured = observed(
+        vec![
+            Observation::Fact(r.result.stop.is_none()),
+            Observation::Relative {
+                value: per.last().copied().unwrap_or(f64::NAN),
+                target: w,
+            },
+        ],
+        format!(
+            "{}; max |e| per revolution after the switch-in: {}",
+            r.result
+                .stop
+                .as_ref()
+                .map_or("completes".to_string(), |s| s.reason.to_string()),
+            per.iter().map(|x| sci(*x)).collect::<Vec<_>>().join(", ")
+        ),
+    );
+    (measured, Some(r.result.trace.clone()))
+}
+
+/// Figure: the four runs (undisturbed, full with K2 = 0, the survived fraction, the
+/// low-pass K2), speed and command.
+fn fig5_figure(
+    ctx: &mut Ctx<'_>,
+    fig: &Fig5Run<'_>,
+    [clean, at_lo]: [&Simulated; 2],
+    lo: f64,
+    k2_trace: Option<TimeResponse>,
+) {
+    let (w, t_on) = (fig.w, fig.t_on);
     let mut speed = Vec::new();
     let mut command = Vec::new();
     let runs: Vec<(String, TimeResponse)> = [
@@ -2118,12 +2314,15 @@ fn fig5_claims(ctx: &mut Ctx<'_>) {
             "no disturbance (what Fig. 5 shows)".to_string(),
             clean.trace.clone(),
         )),
-        Some(("full (21), K2 = 0: stalls".to_string(), tr.clone())),
+        Some((
+            "full (21), K2 = 0: stalls".to_string(),
+            fig.nl.result.trace.clone(),
+        )),
         Some((
             format!("{:.0} % of (21), K2 = 0", 100.0 * lo),
             at_lo.trace.clone(),
         )),
-        k2_summary.map(|t| ("full (21), low-pass K2".to_string(), t)),
+        k2_trace.map(|t| ("full (21), low-pass K2".to_string(), t)),
     ]
     .into_iter()
     .flatten()
