@@ -22,9 +22,11 @@ use eccentric_sim::output::{
     write_outputs_with, write_streamed_outputs,
 };
 use eccentric_sim::scenario::{Run, Scenario, ScenarioError};
-use eccentric_sim::simulate::Stop;
+use eccentric_sim::simulate::{Simulated, Stop};
+use eccentric_sim::trace::{Progress, TimeResponse};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::Instant;
 
 mod sweep;
@@ -199,8 +201,11 @@ fn run(
     // Before simulating: a folder that cannot be written fails now, not after the run.
     prepare_output_dir(out, force).map_err(|e| output_failure("preparing the output folder", e))?;
     let start = Instant::now();
+    let clock = AtomicU64::new(0);
     let (table, files, stops) = if trace == sweep::TraceChoice::None {
-        let runs = scenario.run_with(|| scenario.streamed(Rows::Finite));
+        let runs = with_progress(&scenario, &clock, quiet, || {
+            scenario.run_with(|| Progress::new(scenario.streamed(Rows::Finite), &clock))
+        });
         let written = write_streamed_outputs(&scenario, &runs, out)
             .map_err(|e| output_failure("writing the outputs", e))?;
         (
@@ -209,7 +214,9 @@ fn run(
             stops(&runs),
         )
     } else {
-        let runs = scenario.run();
+        let runs = with_progress(&scenario, &clock, quiet, || {
+            scenario.run_with(|| Progress::new(TimeResponse::default(), &clock))
+        });
         let figures = match figure {
             FigureChoice::Png => Figures::Png,
             FigureChoice::None => Figures::None,
@@ -240,6 +247,63 @@ fn run(
         }
     }
     Ok(())
+}
+
+/// Runs `runs` (the scenario's compensators, each reporting its simulated time into
+/// `clock`) with a progress bar on a terminal once it has taken a second: the simulated
+/// time of all runs against their total, and an estimate of what is left. A long run
+/// (hours of simulated time at a fine step are allowed) then shows that it moves.
+fn with_progress<'c, R: eccentric_sim::trace::Record>(
+    scenario: &Scenario,
+    clock: &'c AtomicU64,
+    quiet: bool,
+    runs: impl FnOnce() -> Vec<Run<Progress<'c, R>>>,
+) -> Vec<Run<R>> {
+    let total = scenario.simulation.duration * scenario.controllers.len() as f64;
+    let done = AtomicBool::new(false);
+    let runs = std::thread::scope(|scope| {
+        if !quiet {
+            scope.spawn(|| {
+                let start = Instant::now();
+                let wait = |until: std::time::Duration| {
+                    while start.elapsed() < until {
+                        if done.load(Ordering::Relaxed) {
+                            return false;
+                        }
+                        std::thread::sleep(std::time::Duration::from_millis(50));
+                    }
+                    true
+                };
+                if !wait(std::time::Duration::from_secs(1)) {
+                    return;
+                }
+                let bar = indicatif::ProgressBar::new((total * 1e6) as u64);
+                bar.set_style(
+                    indicatif::ProgressStyle::with_template(
+                        "run [{bar:40}] {percent:>3} % of the simulated time, eta {eta}",
+                    )
+                    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+                );
+                while !done.load(Ordering::Relaxed) {
+                    bar.set_position(clock.load(Ordering::Relaxed));
+                    std::thread::sleep(std::time::Duration::from_millis(100));
+                }
+                bar.finish_and_clear();
+            });
+        }
+        let runs = runs();
+        done.store(true, Ordering::Relaxed);
+        runs
+    });
+    runs.into_iter()
+        .map(|r| Run {
+            controller: r.controller,
+            result: Simulated {
+                trace: r.result.trace.into_inner(),
+                stop: r.result.stop,
+            },
+        })
+        .collect()
 }
 
 /// Each run's compensator and how its run ended, with or without a trace.

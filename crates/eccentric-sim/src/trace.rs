@@ -3,6 +3,7 @@
 
 use std::borrow::Cow;
 use std::io::Write;
+use std::sync::atomic::{AtomicU64, Ordering};
 
 /// Name, unit and description of a trace column.
 ///
@@ -246,6 +247,51 @@ impl<R: Record> Record for Budgeted<R> {
     }
 }
 
+/// A record that reports how far its run has come: the simulated time of its rows (the
+/// first column), added to a counter shared by every run of a scenario (in microseconds),
+/// so that a command can draw one progress bar over runs in parallel. The counter is
+/// advanced every [`Progress::EVERY`] rows, not at each (an atomic addition a row would
+/// be a few per cent of a fast run), and by the remainder in [`Progress::into_inner`].
+#[derive(Debug)]
+pub struct Progress<'a, R> {
+    inner: R,
+    clock: &'a AtomicU64,
+    /// The time of the last row reported (s).
+    reported: f64,
+    last: f64,
+    rows: u32,
+}
+
+impl<'a, R: Record> Progress<'a, R> {
+    /// Rows between two reports.
+    pub const EVERY: u32 = 256;
+
+    /// `inner`, reporting into `clock`.
+    pub fn new(inner: R, clock: &'a AtomicU64) -> Self {
+        Self {
+            inner,
+            clock,
+            reported: 0.0,
+            last: 0.0,
+            rows: 0,
+        }
+    }
+
+    /// The record itself (the time not yet reported is reported now).
+    pub fn into_inner(mut self) -> R {
+        self.flush();
+        self.inner
+    }
+
+    fn flush(&mut self) {
+        let step = ((self.last - self.reported) * 1e6).max(0.0);
+        if step >= 1.0 {
+            self.clock.fetch_add(step as u64, Ordering::Relaxed);
+            self.reported = self.last;
+        }
+    }
+}
+
 impl Record for TimeResponse {
     fn begin(&mut self, specs: Vec<ColumnSpec>, rows: usize) {
         *self = TimeResponse::new(specs, rows);
@@ -273,9 +319,55 @@ impl<A: Record, B: Record> Record for (A, B) {
     }
 }
 
+impl<R: Record> Record for Progress<'_, R> {
+    fn begin(&mut self, specs: Vec<ColumnSpec>, rows: usize) {
+        self.inner.begin(specs, rows);
+    }
+    fn push(&mut self, row: &[f64]) {
+        self.inner.push(row);
+        if let Some(&t) = row.first().filter(|t| t.is_finite()) {
+            self.last = t;
+        }
+        self.rows += 1;
+        if self.rows >= Self::EVERY {
+            self.rows = 0;
+            self.flush();
+        }
+    }
+    fn keeps_rows(&self) -> bool {
+        self.inner.keeps_rows()
+    }
+    fn full(&self) -> bool {
+        self.inner.full()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The progress a record reports adds up to its run's simulated time (to a microsecond
+    /// a report), whether or not the rows end on a report, and the rows reach the trace.
+    #[test]
+    fn progress_reports_the_simulated_time_of_its_rows() {
+        for rows in [10usize, 256, 1000, 10_001] {
+            let clock = AtomicU64::new(0);
+            let mut p = Progress::new(TimeResponse::default(), &clock);
+            p.begin(vec![ColumnSpec::new("t", "s", "time")], rows);
+            for k in 0..rows {
+                p.push(&[k as f64 * 1e-3]);
+            }
+            let trace = p.into_inner();
+            assert_eq!(trace.len(), rows);
+            let reported = clock.load(Ordering::Relaxed) as f64;
+            let truth = (rows - 1) as f64 * 1e3;
+            let reports = (rows / 256 + 1) as f64;
+            assert!(
+                reported <= truth && reported >= truth - reports,
+                "{rows} rows: {reported} µs against {truth}"
+            );
+        }
+    }
 
     #[test]
     fn csv_round_trips_bit_for_bit() {
