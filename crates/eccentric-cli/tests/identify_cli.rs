@@ -120,14 +120,13 @@ fn identifies_the_shared_speed_log_with_every_export_and_the_scenario_runs() {
     assert!(files_in(&run_dir).contains(&"pi.csv".to_owned()));
 }
 
-/// The two real logs against each other: the quasi-static map identified, then the speed
-/// log with the authors' table on set beside it (`--reference`). The table was made from
-/// such a map, so where both see an order clearly the current carries the map's
-/// amplitude (README: order 18 at 0.042 A in both) at nearly its phase.
-#[test]
-fn the_speed_log_with_the_table_on_carries_the_map_s_cogging() {
-    let out = tempfile::tempdir().unwrap();
-    let columns = [
+/// `eccentric identify` of the shipped ODRI log `log` (its columns, in A, no AEC) into
+/// `out` with `extra` flags.
+fn identify_odri(log: &str, out: &Path, extra: &[&str]) -> Output {
+    let log = repo(&format!("data/odri-cogging/{log}"));
+    let mut args = vec![
+        "identify",
+        log.to_str().unwrap(),
         "--position",
         "Position",
         "--velocity",
@@ -140,31 +139,35 @@ fn the_speed_log_with_the_table_on_carries_the_map_s_cogging() {
         "A",
         "--no-aec",
         "-q",
-    ];
-    let map = out.path().join("map");
-    let mut args = vec![
-        "identify",
-        repo_str("data/odri-cogging/stopped_data.csv"),
         "--out",
-        map.to_str().unwrap(),
+        out.to_str().unwrap(),
     ];
-    args.extend(columns);
-    let o = eccentric(&args);
+    args.extend_from_slice(extra);
+    eccentric(&args)
+}
+
+/// The two real logs against each other: the quasi-static map identified, then the speed
+/// log with the authors' table on set beside it (`--reference`). The table was made from
+/// such a map, so where both see an order clearly the current carries the map's
+/// amplitude (README: order 18 at 0.042 A in both) at nearly its phase.
+#[test]
+fn the_speed_log_with_the_table_on_carries_the_map_s_cogging() {
+    let out = tempfile::tempdir().unwrap();
+    let map = out.path().join("map");
+    let o = identify_odri("stopped_data.csv", &map, &[]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let reference = map.join("identify.json");
     let on = out.path().join("on");
-    let mut args = vec![
-        "identify",
-        repo_str("data/odri-cogging/speed_test1.csv"),
-        "--where",
-        "Function Activated=1",
-        "--reference",
-        reference.to_str().unwrap(),
-        "--out",
-        on.to_str().unwrap(),
-    ];
-    args.extend(columns);
-    let o = eccentric(&args);
+    let o = identify_odri(
+        "speed_test1.csv",
+        &on,
+        &[
+            "--where",
+            "Function Activated=1",
+            "--reference",
+            reference.to_str().unwrap(),
+        ],
+    );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(on.join("identify.json")).unwrap()).unwrap();
@@ -186,16 +189,7 @@ fn the_speed_log_with_the_table_on_carries_the_map_s_cogging() {
     // Orders given with --orders are fitted whatever they are: the report says which
     // ones the noise does not tell from zero rather than that they stand out.
     let given = out.path().join("given");
-    let mut args = vec![
-        "identify",
-        repo_str("data/odri-cogging/stopped_data.csv"),
-        "--orders",
-        "18,97",
-        "--out",
-        given.to_str().unwrap(),
-    ];
-    args.extend(columns);
-    let o = eccentric(&args);
+    let o = identify_odri("stopped_data.csv", &given, &["--orders", "18,97"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let report = std::fs::read_to_string(given.join("report.md")).unwrap();
     assert!(
@@ -207,16 +201,11 @@ fn the_speed_log_with_the_table_on_carries_the_map_s_cogging() {
     let bad = out.path().join("bad.json");
     std::fs::write(&bad, "{\"harmonics\": [{\"order\": 0}]}").unwrap();
     let refused = out.path().join("refused");
-    let mut args = vec![
-        "identify",
-        repo_str("data/odri-cogging/stopped_data.csv"),
-        "--reference",
-        bad.to_str().unwrap(),
-        "--out",
-        refused.to_str().unwrap(),
-    ];
-    args.extend(columns);
-    let o = eccentric(&args);
+    let o = identify_odri(
+        "stopped_data.csv",
+        &refused,
+        &["--reference", bad.to_str().unwrap()],
+    );
     assert_eq!(o.status.code(), Some(2));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(
@@ -226,10 +215,6 @@ fn the_speed_log_with_the_table_on_carries_the_map_s_cogging() {
         "{err}"
     );
     assert!(!refused.exists());
-}
-
-fn repo_str(p: &str) -> &'static str {
-    Box::leak(repo(p).to_string_lossy().into_owned().into_boxed_str())
 }
 
 /// Runs identify on `text` (as `log.csv`) with `extra` flags and the usual columns;
