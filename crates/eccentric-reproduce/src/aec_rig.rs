@@ -1263,21 +1263,7 @@ fn fig8(
     end: f64,
 ) -> Measured<()> {
     let from = end - 10.0;
-    let series = |label: &str, tr: &TimeResponse, col: &str| -> Measured<Series> {
-        let x = column(tr, col)?;
-        let (t, y): (Vec<f64>, Vec<f64>) = tr
-            .t()
-            .iter()
-            .zip(x)
-            .filter(|(t, _)| **t >= from)
-            .map(|(t, v)| (*t, *v))
-            .unzip();
-        Ok(Series {
-            label: label.into(),
-            x: t,
-            y,
-        })
-    };
+    let series = |label: &str, tr: &TimeResponse, col: &str| tail(label, tr, col, from, |v| v);
     let panel = |title: &str, y_label: &str, series: Vec<Series>| PanelPlot {
         title: title.into(),
         x_label: "t [s]".into(),
@@ -1721,20 +1707,31 @@ impl ReversalRun<'_> {
     /// A run's column from `from` on, clipped to ±`clip`, for the figure.
     fn clipped(&self, name: &str, col: &str, from: f64, clip: f64) -> Measured<Series> {
         let tr = &run(self.res, name)?.result.trace;
-        let x = column(tr, col)?;
-        let (t, y): (Vec<f64>, Vec<f64>) = tr
-            .t()
-            .iter()
-            .zip(x)
-            .filter(|(t, _)| **t >= from)
-            .map(|(t, v)| (*t, v.clamp(-clip, clip)))
-            .unzip();
-        Ok(Series {
-            label: name.into(),
-            x: t,
-            y,
-        })
+        tail(name, tr, col, from, |v| v.clamp(-clip, clip))
     }
+}
+
+/// Column `col` of `tr` from `from` on, each value through `map`, as a figure's series.
+fn tail(
+    label: &str,
+    tr: &TimeResponse,
+    col: &str,
+    from: f64,
+    map: impl Fn(f64) -> f64,
+) -> Measured<Series> {
+    let x = column(tr, col)?;
+    let (t, y): (Vec<f64>, Vec<f64>) = tr
+        .t()
+        .iter()
+        .zip(x)
+        .filter(|(t, _)| **t >= from)
+        .map(|(t, v)| (*t, map(*v)))
+        .unzip();
+    Ok(Series {
+        label: label.into(),
+        x: t,
+        y,
+    })
 }
 
 /// Fig. 5's mean θ̂ after convergence, the reference for the flipping AEC's (NaN if
