@@ -120,6 +120,16 @@ pub struct ControllerSpec {
     pub kind: ControllerKind,
 }
 
+/// The columns of all the controllers' traces together: what a row of every trace of a
+/// scenario costs, for the trace budget (`check`'s and the run's).
+pub(crate) fn trace_columns(plant: &PlantSpec, controllers: &[ControllerSpec]) -> usize {
+    let base = base_columns(plant.plant().kind()).len();
+    controllers
+        .iter()
+        .map(|c| base + c.kind.telemetry_columns().len())
+        .sum()
+}
+
 /// The compensator types a scenario can name.
 #[derive(Debug, Clone)]
 #[allow(
@@ -525,12 +535,7 @@ impl Scenario {
     /// against the 2 GiB of `parse::MAX_TRACE_BYTES`, as `check` counts a time-triggered
     /// run's.
     pub fn trace_row_limit(&self) -> usize {
-        let base = base_columns(self.plant.plant().kind()).len();
-        let columns: usize = self
-            .controllers
-            .iter()
-            .map(|c| base + c.kind.telemetry_columns().len())
-            .sum();
+        let columns = trace_columns(&self.plant, &self.controllers);
         (parse::MAX_TRACE_BYTES / (8.0 * columns.max(1) as f64)) as usize
     }
 

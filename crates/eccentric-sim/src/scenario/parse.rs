@@ -174,11 +174,7 @@ fn trace_budget(
     controllers: &[crate::scenario::ControllerSpec],
 ) -> Result<(), ScenarioError> {
     let rows = simulation.duration / simulation.sample_time + 1.0;
-    let base = crate::simulate::base_columns(plant.plant().kind()).len();
-    let columns: usize = controllers
-        .iter()
-        .map(|c| base + c.kind.telemetry_columns().len())
-        .sum();
+    let columns = crate::scenario::trace_columns(plant, controllers);
     let bytes = rows * columns as f64 * 8.0;
     if bytes > MAX_TRACE_BYTES {
         return Err(doc.error(
